@@ -1,0 +1,72 @@
+cmake_minimum_required(VERSION 3.21)
+project(mssplace VERSION 0.1.0 LANGUAGES CXX
+        DESCRIPTION "Header-only C++20 multimodal place recognition (MSSPlace)")
+
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+
+option(MSSPLACE_USE_OPENMP "Use OpenMP for parallel kernels" ON)
+option(MSSPLACE_BUILD_TESTS "Build the test suite" ${PROJECT_IS_TOP_LEVEL})
+option(MSSPLACE_BUILD_EXAMPLES "Build the examples" ${PROJECT_IS_TOP_LEVEL})
+option(MSSPLACE_BUILD_BENCHMARKS "Build the benchmarks" ${PROJECT_IS_TOP_LEVEL})
+option(MSSPLACE_BUILD_APPS "Build the mssplace command-line tool" ${PROJECT_IS_TOP_LEVEL})
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3 REQUIRED)
+
+# ---- the library: header-only INTERFACE target ------------------------------
+add_library(mssplace INTERFACE)
+add_library(mssplace::mssplace ALIAS mssplace)
+target_compile_features(mssplace INTERFACE cxx_std_20)
+target_include_directories(mssplace INTERFACE
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(mssplace INTERFACE Eigen3::Eigen nlohmann_json::nlohmann_json)
+if(MSSPLACE_USE_OPENMP)
+  find_package(OpenMP REQUIRED COMPONENTS CXX)
+  target_link_libraries(mssplace INTERFACE OpenMP::OpenMP_CXX)
+  target_compile_definitions(mssplace INTERFACE MSSPLACE_HAS_OPENMP=1)
+endif()
+
+install(TARGETS mssplace EXPORT mssplaceTargets)
+install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(EXPORT mssplaceTargets NAMESPACE mssplace::
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/cmake/mssplace)
+configure_package_config_file(cmake/mssplaceConfig.cmake.in
+  ${PROJECT_BINARY_DIR}/mssplaceConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_DATADIR}/cmake/mssplace)
+write_basic_package_version_file(${PROJECT_BINARY_DIR}/mssplaceConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion ARCH_INDEPENDENT)
+install(FILES ${PROJECT_BINARY_DIR}/mssplaceConfig.cmake
+              ${PROJECT_BINARY_DIR}/mssplaceConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/cmake/mssplace)
+
+# ---- our own builds only: warnings and tuning never leak into users ---------
+if(PROJECT_IS_TOP_LEVEL)
+  if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+    set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+  endif()
+  add_library(mssplace_warnings INTERFACE)
+  target_compile_options(mssplace_warnings INTERFACE -Wall -Wextra -Werror
+    -Wno-maybe-uninitialized -Wno-uninitialized)  # GCC 12 false positives inside avx512fintrin.h (Eigen, -march=native)
+  # Eigen's own headers are system headers, so -Werror only sees our code.
+  add_library(mssplace_native INTERFACE)
+  option(MSSPLACE_NATIVE "Compile our tests/benchmarks/apps with -march=native" ON)
+  if(MSSPLACE_NATIVE)
+    target_compile_options(mssplace_native INTERFACE -march=native)
+  endif()
+endif()
+
+if(MSSPLACE_BUILD_APPS)
+  add_subdirectory(apps)
+endif()
+if(MSSPLACE_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(MSSPLACE_BUILD_EXAMPLES)
+  add_subdirectory(examples)
+endif()
+if(MSSPLACE_BUILD_BENCHMARKS)
+  add_subdirectory(benchmarks)
+endif()

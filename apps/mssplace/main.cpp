@@ -1,0 +1,33 @@
+// mssplace: command-line entry point. Subcommands register themselves.
+#include <algorithm>
+#include <iostream>
+#include <mssplace/core/error.hpp>
+
+#include "command.hpp"
+
+namespace mssplace::cli {
+std::vector<Command>& registry() {
+  static std::vector<Command> r;
+  return r;
+}
+}  // namespace mssplace::cli
+
+int main(int argc, char** argv) {
+  CLI::App app{"mssplace: multimodal place recognition (MSSPlace) on the CPU"};
+  app.require_subcommand(1);
+  auto& cmds = mssplace::cli::registry();
+  std::sort(cmds.begin(), cmds.end(), [](const auto& a, const auto& b) { return a.name < b.name; });
+  for (auto& c : cmds) c.setup(*app.add_subcommand(c.name, c.help));
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const mssplace::Error& e) {
+    std::cerr << "mssplace: error: " << e.what() << "\n";
+    return 1;
+  } catch (const std::exception& e) {
+    std::cerr << "mssplace: error: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}

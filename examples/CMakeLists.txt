@@ -1,0 +1,15 @@
+# One executable per example (examples/<name>.cpp); each is smoke-run by ctest
+# when it has a matching `# smoke: ARGS` line in examples/smoke.txt.
+file(GLOB _examples CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+foreach(src IN LISTS _examples)
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(example_${name} ${src})
+  target_link_libraries(example_${name} PRIVATE mssplace mssplace_warnings mssplace_native)
+  target_compile_options(example_${name} PRIVATE -O2)
+  if(TARGET benchmark::benchmark AND name MATCHES "benchmark")
+    target_link_libraries(example_${name} PRIVATE benchmark::benchmark)
+  endif()
+  if(MSSPLACE_BUILD_TESTS)
+    add_test(NAME examples/${name} COMMAND example_${name} --smoke WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  endif()
+endforeach()

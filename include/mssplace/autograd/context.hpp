@@ -1,0 +1,242 @@
+#pragma once
+// Context<T>: the define-by-run tape plus the run mode (train/eval), the
+// grad-enabled flag and the random generator. Ops record one node per
+// coarse operation (conv2d, batch_norm, GeM...); the node list is already in
+// topological order, so backward() is a reverse loop. Layers never write
+// backward: only ops do, through Context::record.
+//
+// Gradient contract: a node's backward ADDS into its inputs' gradients
+// (grad_sink), never overwrites, so a value used twice gets both terms.
+#include <cstdint>
+#include <deque>
+#include <memory>
+#include <type_traits>
+#include <utility>
+
+#include "mssplace/autograd/param.hpp"
+#include "mssplace/core/rng.hpp"
+#include "mssplace/core/tensor.hpp"
+
+namespace mssplace {
+
+enum class Mode { train, eval };
+
+template <class T>
+class Context;
+
+/// Handle to a value recorded on a Context's tape. Cheap to copy.
+template <class T = float>
+class Var {
+ public:
+  using scalar_type = T;
+  Var() = default;
+  Var(Context<T>* ctx, std::int32_t id, std::uint32_t gen) : ctx_(ctx), id_(id), gen_(gen) {}
+
+  bool defined() const { return ctx_ != nullptr; }
+  Context<T>& context() const { return *ctx_; }
+  std::int32_t id() const { return id_; }
+  std::uint32_t generation() const { return gen_; }
+
+  const Tensor<T>& value() const;
+  const Shape& shape() const { return value().shape(); }
+  index_t dim(int i) const { return value().dim(i); }
+  /// Gradient after backward() (undefined if none reached this value).
+  const Tensor<T>& grad() const;
+  bool requires_grad() const;
+  /// The single value of a one-element tensor.
+  T item() const {
+    MSSPLACE_CHECK(value().numel() == 1, ShapeError, "Var::item: tensor has shape ", shape().str());
+    return value()[0];
+  }
+
+ private:
+  Context<T>* ctx_ = nullptr;
+  std::int32_t id_ = -1;
+  std::uint32_t gen_ = 0;
+};
+
+namespace detail {
+template <class T>
+struct BackwardBase {
+  virtual ~BackwardBase() = default;
+  virtual void run(Context<T>& ctx, const Tensor<T>& grad_out) = 0;
+};
+template <class T, class F>
+struct Backward final : BackwardBase<T> {
+  F f;
+  explicit Backward(F fn) : f(std::move(fn)) {}
+  void run(Context<T>& ctx, const Tensor<T>& grad_out) override { f(ctx, grad_out); }
+};
+template <class T>
+struct Node {
+  Tensor<T> value;
+  Tensor<T> grad;
+  bool requires_grad = false;
+  const char* op = "input";
+  std::unique_ptr<BackwardBase<T>> backward;
+};
+}  // namespace detail
+
+template <class T = float>
+class Context {
+ public:
+  using scalar_type = T;
+
+  explicit Context(Mode mode = Mode::eval, std::uint64_t seed = 0) : mode_(mode), rng_(seed) {}
+  Context(const Context&) = delete;
+  Context& operator=(const Context&) = delete;
+
+  Mode mode() const { return mode_; }
+  void set_mode(Mode m) { mode_ = m; }
+  bool training() const { return mode_ == Mode::train; }
+  Rng& rng() { return rng_; }
+  bool grad_enabled() const { return grad_enabled_; }
+  void set_grad_enabled(bool on) { grad_enabled_ = on; }
+
+  /// A leaf value; requires_grad asks for its gradient after backward().
+  Var<T> input(Tensor<T> value, bool requires_grad = false) {
+    auto& n = push(std::move(value), "input");
+    n.requires_grad = requires_grad && grad_enabled_;
+    return last();
+  }
+  /// A leaf bound to a Param: gradients accumulate straight into p.grad.
+  Var<T> param(Param<T>& p) {
+    auto& n = push(p.value, "param");
+    n.requires_grad = p.trainable && grad_enabled_;
+    if (n.requires_grad) {
+      if (!p.grad.defined() || !(p.grad.shape() == p.value.shape())) p.grad = Tensor<T>(p.value.shape());
+      n.grad = p.grad;  // shared storage
+    }
+    return last();
+  }
+
+  /// Records an op's output. backward(ctx, grad_out) is called once during
+  /// Context::backward if any input needs a gradient; it must add into
+  /// grad_sink(input) for each input that returns non-null.
+  template <class F>
+  Var<T> record(const char* op, Tensor<T> value, std::initializer_list<Var<T>> inputs, F&& backward) {
+    bool needs = false;
+    if (grad_enabled_)
+      for (const Var<T>& v : inputs) needs = needs || requires_grad(v);
+    auto& n = push(std::move(value), op);
+    n.requires_grad = needs;
+    if (needs) n.backward = std::make_unique<detail::Backward<T, std::decay_t<F>>>(std::forward<F>(backward));
+    return last();
+  }
+  /// Like record, for ops whose inputs are a run-time list (sum, concat, stack).
+  template <class F>
+  Var<T> record_n(const char* op, Tensor<T> value, const std::vector<Var<T>>& inputs, F&& backward) {
+    bool needs = false;
+    if (grad_enabled_)
+      for (const Var<T>& v : inputs) needs = needs || requires_grad(v);
+    auto& n = push(std::move(value), op);
+    n.requires_grad = needs;
+    if (needs) n.backward = std::make_unique<detail::Backward<T, std::decay_t<F>>>(std::forward<F>(backward));
+    return last();
+  }
+
+  /// Gradient tensor of v to accumulate into, or nullptr when v needs none.
+  Tensor<T>* grad_sink(const Var<T>& v) {
+    auto& n = node(v);
+    if (!n.requires_grad) return nullptr;
+    if (!n.grad.defined()) n.grad = Tensor<T>(n.value.shape());
+    return &n.grad;
+  }
+
+  /// Reverse pass from root. seed defaults to ones (d root / d root).
+  void backward(const Var<T>& root, Tensor<T> seed = {}) {
+    auto& r = node(root);
+    MSSPLACE_CHECK(r.requires_grad, Error,
+                   "backward: the root does not depend on any value that requires a gradient "
+                   "(was it computed under NoGrad, or from inputs without requires_grad?)");
+    if (!seed.defined()) seed = Tensor<T>::full(r.value.shape(), T(1));
+    check_shape("backward", "seed gradient", seed.shape(), r.value.shape());
+    if (!r.grad.defined()) r.grad = Tensor<T>(r.value.shape());
+    r.grad.array() += seed.array();
+    for (std::int32_t i = root.id(); i >= 0; --i) {
+      auto& n = nodes_[static_cast<std::size_t>(i)];
+      if (n.backward && n.grad.defined()) {
+        n.backward->run(*this, n.grad);
+        n.backward.reset();  // frees cached tensors early; a second backward needs a new forward
+      }
+    }
+  }
+
+  /// Drops the whole tape (call between steps). Existing Vars become invalid.
+  void clear() {
+    nodes_.clear();
+    ++generation_;
+  }
+  std::size_t size() const { return nodes_.size(); }
+
+  // -- access used by Var and ops ---------------------------------------
+  const Tensor<T>& value(const Var<T>& v) { return node(v).value; }
+  bool requires_grad(const Var<T>& v) { return node(v).requires_grad; }
+  const Tensor<T>& grad(const Var<T>& v) { return node(v).grad; }
+
+ private:
+  detail::Node<T>& push(Tensor<T> value, const char* op) {
+    MSSPLACE_CHECK(value.defined(), Error, op, ": recorded an undefined tensor");
+    nodes_.emplace_back();
+    auto& n = nodes_.back();
+    n.value = std::move(value);
+    n.op = op;
+    return n;
+  }
+  Var<T> last() { return Var<T>(this, static_cast<std::int32_t>(nodes_.size() - 1), generation_); }
+  detail::Node<T>& node(const Var<T>& v) {
+    MSSPLACE_CHECK(v.defined() && &v.context() == this, Error, "Var used with a different Context");
+    MSSPLACE_CHECK(v.generation() == generation_ && v.id() >= 0 && static_cast<std::size_t>(v.id()) < nodes_.size(),
+                   Error, "Var used after Context::clear()");
+    return nodes_[static_cast<std::size_t>(v.id())];
+  }
+
+  std::deque<detail::Node<T>> nodes_;
+  Mode mode_;
+  Rng rng_;
+  bool grad_enabled_ = true;
+  std::uint32_t generation_ = 1;
+};
+
+template <class T>
+const Tensor<T>& Var<T>::value() const {
+  return ctx_->value(*this);
+}
+template <class T>
+const Tensor<T>& Var<T>::grad() const {
+  return ctx_->grad(*this);
+}
+template <class T>
+bool Var<T>::requires_grad() const {
+  return ctx_->requires_grad(*this);
+}
+
+/// Disables recording of backward for its scope (the miner's detached distances, eval).
+template <class T>
+class NoGradGuard {
+ public:
+  explicit NoGradGuard(Context<T>& ctx) : ctx_(ctx), prev_(ctx.grad_enabled()) { ctx.set_grad_enabled(false); }
+  ~NoGradGuard() { ctx_.set_grad_enabled(prev_); }
+  NoGradGuard(const NoGradGuard&) = delete;
+  NoGradGuard& operator=(const NoGradGuard&) = delete;
+
+ private:
+  Context<T>& ctx_;
+  bool prev_;
+};
+
+/// Sets the mode for a scope and restores it afterwards.
+template <class T>
+class ModeGuard {
+ public:
+  ModeGuard(Context<T>& ctx, Mode m) : ctx_(ctx), prev_(ctx.mode()) { ctx.set_mode(m); }
+  ~ModeGuard() { ctx_.set_mode(prev_); }
+  ModeGuard(const ModeGuard&) = delete;
+  ModeGuard& operator=(const ModeGuard&) = delete;
+
+ private:
+  Context<T>& ctx_;
+  Mode prev_;
+};
+
+}  // namespace mssplace

@@ -1,0 +1,2 @@
+#pragma once
+// Compile-time composition: Sequential, Residual, Parallel, Repeat, Named.

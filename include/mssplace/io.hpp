@@ -1,0 +1,4 @@
+#pragma once
+// File formats: safetensors, atomic writes.
+#include "mssplace/io/atomic_file.hpp"
+#include "mssplace/io/safetensors.hpp"

@@ -1,0 +1,2 @@
+#pragma once
+// All dense layers (forward-only; built from ops).

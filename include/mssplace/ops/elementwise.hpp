@@ -1,0 +1,119 @@
+#pragma once
+// Elementwise ops on same-shape tensors: add, sub, mul, scale, sum of a list,
+// and full reductions (sum_all, mean_all). Shapes must match exactly (no
+// implicit broadcasting: a shape mistake is an error, not a silent broadcast).
+#include <vector>
+
+#include "mssplace/autograd/context.hpp"
+#include "mssplace/core/parallel.hpp"
+
+namespace mssplace::ops {
+
+namespace detail {
+template <class T>
+void same_shape(const char* op, const Var<T>& a, const Var<T>& b) {
+  MSSPLACE_CHECK(a.shape() == b.shape(), ShapeError, op, ": operands have shapes ", a.shape().str(), " and ",
+                 b.shape().str(), "; they must be equal");
+}
+// y += s * x, parallel for large tensors.
+template <class T>
+void axpy(Tensor<T>& y, const Tensor<T>& x, T s) {
+  const index_t n = x.numel();
+  constexpr index_t chunk = 1 << 16;
+  T* yp = y.data();
+  const T* xp = x.data();
+  parallel_for(0, (n + chunk - 1) / chunk, [&](index_t c) {
+    const index_t lo = c * chunk, hi = std::min(n, lo + chunk);
+    for (index_t i = lo; i < hi; ++i) yp[i] += s * xp[i];
+  });
+}
+}  // namespace detail
+
+/// a + b. Backward: da += g, db += g.
+template <class T>
+Var<T> add(const Var<T>& a, const Var<T>& b) {
+  detail::same_shape("add", a, b);
+  auto& ctx = a.context();
+  Tensor<T> out = Tensor<T>::empty(a.shape());
+  out.array() = a.value().array() + b.value().array();
+  return ctx.record("add", std::move(out), {a, b}, [a, b](Context<T>& c, const Tensor<T>& g) {
+    if (auto* ga = c.grad_sink(a)) detail::axpy(*ga, g, T(1));
+    if (auto* gb = c.grad_sink(b)) detail::axpy(*gb, g, T(1));
+  });
+}
+
+/// a - b. Backward: da += g, db -= g.
+template <class T>
+Var<T> sub(const Var<T>& a, const Var<T>& b) {
+  detail::same_shape("sub", a, b);
+  auto& ctx = a.context();
+  Tensor<T> out = Tensor<T>::empty(a.shape());
+  out.array() = a.value().array() - b.value().array();
+  return ctx.record("sub", std::move(out), {a, b}, [a, b](Context<T>& c, const Tensor<T>& g) {
+    if (auto* ga = c.grad_sink(a)) detail::axpy(*ga, g, T(1));
+    if (auto* gb = c.grad_sink(b)) detail::axpy(*gb, g, T(-1));
+  });
+}
+
+/// a * b (Hadamard). Backward: da += g*b, db += g*a.
+template <class T>
+Var<T> mul(const Var<T>& a, const Var<T>& b) {
+  detail::same_shape("mul", a, b);
+  auto& ctx = a.context();
+  Tensor<T> out = Tensor<T>::empty(a.shape());
+  out.array() = a.value().array() * b.value().array();
+  Tensor<T> av = a.value(), bv = b.value();
+  return ctx.record("mul", std::move(out), {a, b}, [a, b, av, bv](Context<T>& c, const Tensor<T>& g) {
+    if (auto* ga = c.grad_sink(a)) ga->array() += g.array() * bv.array();
+    if (auto* gb = c.grad_sink(b)) gb->array() += g.array() * av.array();
+  });
+}
+
+/// s * x for a constant s. Backward: dx += s*g.
+template <class T>
+Var<T> scale(const Var<T>& x, T s) {
+  auto& ctx = x.context();
+  Tensor<T> out = Tensor<T>::empty(x.shape());
+  out.array() = x.value().array() * s;
+  return ctx.record("scale", std::move(out), {x}, [x, s](Context<T>& c, const Tensor<T>& g) {
+    if (auto* gx = c.grad_sink(x)) detail::axpy(*gx, g, s);
+  });
+}
+
+/// Sum of a non-empty list of same-shape values. Backward: every input += g.
+template <class T>
+Var<T> sum(const std::vector<Var<T>>& xs) {
+  MSSPLACE_CHECK(!xs.empty(), ShapeError, "sum: empty list");
+  for (const auto& x : xs) detail::same_shape("sum", xs[0], x);
+  auto& ctx = xs[0].context();
+  Tensor<T> out = xs[0].value().clone();
+  for (std::size_t i = 1; i < xs.size(); ++i) out.array() += xs[i].value().array();
+  return ctx.record_n("sum", std::move(out), xs, [xs](Context<T>& c, const Tensor<T>& g) {
+    for (const auto& x : xs)
+      if (auto* gx = c.grad_sink(x)) detail::axpy(*gx, g, T(1));
+  });
+}
+
+/// Sum of all elements, shape []. Backward: dx += g (broadcast).
+template <class T>
+Var<T> sum_all(const Var<T>& x) {
+  auto& ctx = x.context();
+  Tensor<T> out = Tensor<T>::full(Shape{}, x.value().array().sum());
+  return ctx.record("sum_all", std::move(out), {x}, [x](Context<T>& c, const Tensor<T>& g) {
+    if (auto* gx = c.grad_sink(x)) gx->array() += g[0];
+  });
+}
+
+/// Mean of all elements, shape []. Backward: dx += g / n.
+template <class T>
+Var<T> mean_all(const Var<T>& x) {
+  auto& ctx = x.context();
+  const index_t n = x.value().numel();
+  MSSPLACE_CHECK(n > 0, ShapeError, "mean_all: empty tensor");
+  Tensor<T> out = Tensor<T>::full(Shape{}, x.value().array().sum() / T(n));
+  return ctx.record("mean_all", std::move(out), {x}, [x, n](Context<T>& c, const Tensor<T>& g) {
+    if (auto* gx = c.grad_sink(x)) gx->array() += g[0] / T(n);
+  });
+}
+
+}  // namespace mssplace::ops

@@ -1,0 +1,83 @@
+# One test executable per library folder (tests mirror include/mssplace/<folder>/),
+# each made of several translation units that share one doctest main.
+find_package(doctest REQUIRED)
+include(doctest)
+
+add_library(mssplace_test_main OBJECT support/main.cpp)
+target_link_libraries(mssplace_test_main PUBLIC mssplace doctest::doctest)
+
+# Everything a test needs to find its golden files and the shared real data.
+add_library(mssplace_test_support INTERFACE)
+target_link_libraries(mssplace_test_support INTERFACE mssplace mssplace_warnings mssplace_native doctest::doctest)
+target_include_directories(mssplace_test_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(mssplace_test_support INTERFACE
+  MSSPLACE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  MSSPLACE_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden"
+  MSSPLACE_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
+target_compile_options(mssplace_test_support INTERFACE -O2)
+
+file(GLOB _test_dirs LIST_DIRECTORIES true RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/*)
+foreach(dir IN LISTS _test_dirs)
+  if(NOT IS_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/${dir})
+    continue()
+  endif()
+  file(GLOB _srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/*.test.cpp)
+  if(NOT _srcs)
+    continue()
+  endif()
+  set(exe test_${dir})
+  add_executable(${exe} ${_srcs} $<TARGET_OBJECTS:mssplace_test_main>)
+  target_link_libraries(${exe} PRIVATE mssplace_test_support)
+  doctest_discover_tests(${exe} TEST_PREFIX "${dir}/" WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+    ADD_LABELS 1)
+endforeach()
+
+# Every public header compiles on its own (self-containment), and two TUs that
+# include everything link together (no non-inline definitions in headers).
+file(GLOB_RECURSE _headers CONFIGURE_DEPENDS RELATIVE ${PROJECT_SOURCE_DIR}/include
+     ${PROJECT_SOURCE_DIR}/include/mssplace/*.hpp)
+set(_hdr_srcs)
+foreach(h IN LISTS _headers)
+  string(MAKE_C_IDENTIFIER "${h}" id)
+  set(src ${CMAKE_CURRENT_BINARY_DIR}/headers/${id}.cpp)
+  file(WRITE ${src}.in "#include <${h}>\n#include <${h}>\n")
+  configure_file(${src}.in ${src} COPYONLY)
+  list(APPEND _hdr_srcs ${src})
+endforeach()
+add_library(mssplace_header_check OBJECT ${_hdr_srcs})
+target_link_libraries(mssplace_header_check PRIVATE mssplace mssplace_warnings)
+target_compile_options(mssplace_header_check PRIVATE -O0 -fsyntax-only)
+add_test(NAME headers/self_contained
+  COMMAND ${CMAKE_COMMAND} --build ${CMAKE_BINARY_DIR} --target mssplace_header_check)
+
+add_executable(mssplace_odr_check support/odr_a.cpp support/odr_b.cpp)
+target_link_libraries(mssplace_odr_check PRIVATE mssplace mssplace_warnings)
+target_compile_options(mssplace_odr_check PRIVATE -O0)
+add_test(NAME headers/odr_link COMMAND mssplace_odr_check)
+
+# Compile-fail tests: each file compiles without MSSPLACE_SHOULD_FAIL and must fail
+# with it, printing the expected diagnostic (first line of the file: // EXPECT: regex).
+file(GLOB _fail_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/compile_fail/*.cpp)
+get_target_property(_eigen_inc Eigen3::Eigen INTERFACE_INCLUDE_DIRECTORIES)
+foreach(src IN LISTS _fail_srcs)
+  get_filename_component(name ${src} NAME_WE)
+  file(STRINGS ${src} _expect REGEX "^// EXPECT: ")
+  string(REPLACE "// EXPECT: " "" _expect "${_expect}")
+  set(_cmd ${CMAKE_CXX_COMPILER} -std=c++20 -fsyntax-only -I${PROJECT_SOURCE_DIR}/include -isystem ${_eigen_inc} ${src})
+  add_test(NAME compile_fail/${name}_ok COMMAND ${_cmd})
+  add_test(NAME compile_fail/${name} COMMAND ${_cmd} -DMSSPLACE_SHOULD_FAIL)
+  set_tests_properties(compile_fail/${name} PROPERTIES PASS_REGULAR_EXPRESSION "${_expect}")
+endforeach()
+
+# The installed package works for a consumer: install into a scratch prefix,
+# then configure and build tests/consumer against it with find_package.
+add_test(NAME install/find_package
+  COMMAND ${CMAKE_COMMAND}
+    -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DBINARY_DIR=${CMAKE_BINARY_DIR}
+    -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/install_test
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_install_test.cmake)
+add_test(NAME install/add_subdirectory
+  COMMAND ${CMAKE_COMMAND}
+    -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/subdir_test
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_subdir_test.cmake)
+set_tests_properties(install/find_package install/add_subdirectory PROPERTIES TIMEOUT 600)

@@ -1,0 +1,2 @@
+#include <mssplace/mssplace.hpp>
+int odr_b() { return 42; }
