@@ -4,10 +4,15 @@
 #include <mssplace/core/error.hpp>
 
 #include "command.hpp"
+#include "infer_registry.hpp"
 
 namespace mssplace::cli {
 std::vector<Command>& registry() {
   static std::vector<Command> r;
+  return r;
+}
+std::vector<InferModel>& infer_models() {
+  static std::vector<InferModel> r;
   return r;
 }
 }  // namespace mssplace::cli
