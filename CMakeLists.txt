@@ -28,6 +28,26 @@ if(MSSPLACE_USE_OPENMP)
   target_compile_definitions(mssplace INTERFACE MSSPLACE_HAS_OPENMP=1)
 endif()
 
+# GEMM backend of the dense kernels (ops/gemm.hpp). Only the OpenMP build of
+# OpenBLAS (Debian libopenblas-openmp-dev) is used: it shares libgomp's pool
+# with our kernels, while the pthread build starts a second, competing pool.
+# Without it the kernels fall back to Eigen's GEMM.
+option(MSSPLACE_USE_OPENBLAS "GEMM via OpenBLAS (OpenMP build) when found" ON)
+if(MSSPLACE_USE_OPENBLAS)
+  find_library(MSSPLACE_OPENBLAS_LIBRARY NAMES openblas
+    PATHS /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/openblas-openmp NO_DEFAULT_PATH)
+  find_path(MSSPLACE_OPENBLAS_INCLUDE_DIR cblas.h
+    PATHS /usr/include/${CMAKE_LIBRARY_ARCHITECTURE}/openblas-openmp NO_DEFAULT_PATH)
+  if(MSSPLACE_OPENBLAS_LIBRARY AND MSSPLACE_OPENBLAS_INCLUDE_DIR)
+    target_link_libraries(mssplace INTERFACE ${MSSPLACE_OPENBLAS_LIBRARY})
+    target_include_directories(mssplace SYSTEM INTERFACE ${MSSPLACE_OPENBLAS_INCLUDE_DIR})
+    target_compile_definitions(mssplace INTERFACE MSSPLACE_HAS_BLAS=1)
+    message(STATUS "mssplace: GEMM via OpenBLAS (OpenMP build): ${MSSPLACE_OPENBLAS_LIBRARY}")
+  else()
+    message(STATUS "mssplace: OpenBLAS OpenMP build not found, GEMM via Eigen (apt-get install libopenblas-openmp-dev)")
+  endif()
+endif()
+
 install(TARGETS mssplace EXPORT mssplaceTargets)
 install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(EXPORT mssplaceTargets NAMESPACE mssplace::

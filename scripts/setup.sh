@@ -5,7 +5,8 @@
 #   scripts/setup.sh --dev    also python3-torch/torchvision/sklearn (golden generators, compare_torch.py)
 set -euo pipefail
 PKGS=(g++ cmake make pkg-config libeigen3-dev nlohmann-json3-dev doctest-dev libbenchmark-dev
-      libstb-dev libcli11-dev libnanoflann-dev libhnswlib-dev libopenblas-dev)
+      libstb-dev libcli11-dev libnanoflann-dev libhnswlib-dev libopenblas-dev
+      libopenblas-openmp-dev)
 if [[ "${1:-}" == "--dev" ]]; then
   PKGS+=(python3-torch python3-torchvision python3-sklearn python3-numpy)
 fi

@@ -1,0 +1,13 @@
+#pragma once
+// Datasets: CSV, image and point-cloud file I/O, the Oxford / NCLT / KITTI
+// loaders, camera setups, batches and the prefetching loader.
+#include "mssplace/data/cameras.hpp"
+#include "mssplace/data/cloud_io.hpp"
+#include "mssplace/data/csv.hpp"
+#include "mssplace/data/image_io.hpp"
+#include "mssplace/data/kitti.hpp"
+#include "mssplace/data/loader.hpp"
+#include "mssplace/data/nclt.hpp"
+#include "mssplace/data/oxford.hpp"
+#include "mssplace/data/place_dataset.hpp"
+#include "mssplace/data/sample.hpp"

@@ -1,0 +1,198 @@
+#pragma once
+// PrefetchLoader: loads batches on background threads into a bounded queue so
+// that file I/O and decoding overlap the training step. These threads only do
+// I/O and decoding (serial code; do not call parallel_for from a load function),
+// the compute pool stays OpenMP's.
+// Deterministic: batches come out in the given order whatever the thread timing,
+// and sample j of batch b gets its own Rng seeded from (seed, b, j), so the
+// augmentations are the same for any number of workers.
+// Bad samples: with BadSamplePolicy::fail the first mssplace::Error of a batch is
+// rethrown by next() for that batch; with skip the sample is left out of its
+// batch and listed in bad_samples().
+#include <algorithm>
+#include <condition_variable>
+#include <cstdint>
+#include <exception>
+#include <functional>
+#include <map>
+#include <mutex>
+#include <optional>
+#include <thread>
+#include <vector>
+
+#include "mssplace/core/error.hpp"
+#include "mssplace/core/rng.hpp"
+#include "mssplace/data/sample.hpp"
+
+namespace mssplace::data {
+
+struct LoaderOptions {
+  int workers = 2;         ///< background threads (0 = load in next() on the calling thread)
+  int queue = 4;           ///< batches loaded ahead at most
+  std::uint64_t seed = 0;  ///< per-sample Rng seeds derive from it
+  BadSamplePolicy on_bad = BadSamplePolicy::fail;
+};
+
+namespace detail {
+inline std::uint64_t splitmix64(std::uint64_t x) {
+  x += 0x9E3779B97F4A7C15ull;
+  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
+  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
+  return x ^ (x >> 31);
+}
+}  // namespace detail
+
+/// Seed of the Rng for sample j of batch b.
+inline std::uint64_t sample_seed(std::uint64_t seed, std::uint64_t batch, std::uint64_t j) {
+  return detail::splitmix64(detail::splitmix64(detail::splitmix64(seed) ^ batch) ^ j);
+}
+
+/// [0, n) shuffled with the seed (Fisher-Yates on Rng), cut into batches.
+inline std::vector<std::vector<index_t>> shuffled_batches(index_t n, index_t batch_size, std::uint64_t seed,
+                                                          bool drop_last = false, bool shuffle = true) {
+  MSSPLACE_CHECK(batch_size > 0, ValueError, "shuffled_batches: batch_size ", batch_size);
+  std::vector<index_t> idx(static_cast<std::size_t>(n));
+  for (index_t i = 0; i < n; ++i) idx[static_cast<std::size_t>(i)] = i;
+  if (shuffle) {
+    Rng rng(seed);
+    for (index_t i = n - 1; i > 0; --i)
+      std::swap(idx[static_cast<std::size_t>(i)], idx[rng.below(static_cast<std::uint64_t>(i + 1))]);
+  }
+  std::vector<std::vector<index_t>> out;
+  for (index_t s = 0; s < n; s += batch_size) {
+    const index_t e = std::min(n, s + batch_size);
+    if (drop_last && e - s < batch_size) break;
+    out.emplace_back(idx.begin() + s, idx.begin() + e);
+  }
+  return out;
+}
+
+template <class Item>
+class PrefetchLoader {
+ public:
+  using LoadFn = std::function<Item(index_t index, Rng& rng)>;
+
+  PrefetchLoader(LoadFn load, std::vector<std::vector<index_t>> batches, LoaderOptions o = {})
+      : load_(std::move(load)), batches_(std::move(batches)), opt_(o) {
+    MSSPLACE_CHECK(opt_.queue >= 1 && opt_.workers >= 0, ValueError, "PrefetchLoader: queue ", opt_.queue,
+                   ", workers ", opt_.workers);
+    for (int w = 0; w < opt_.workers; ++w) threads_.emplace_back([this] { work(); });
+  }
+  PrefetchLoader(const PrefetchLoader&) = delete;
+  PrefetchLoader& operator=(const PrefetchLoader&) = delete;
+  ~PrefetchLoader() {
+    {
+      std::lock_guard<std::mutex> lk(mu_);
+      stop_ = true;
+    }
+    cv_.notify_all();
+    for (auto& t : threads_) t.join();
+  }
+
+  index_t num_batches() const { return static_cast<index_t>(batches_.size()); }
+
+  /// The next batch in order, or nullopt after the last one.
+  std::optional<std::vector<Item>> next() {
+    std::unique_lock<std::mutex> lk(mu_);
+    if (consumed_ >= batches_.size()) return std::nullopt;
+    const std::size_t b = consumed_;
+    if (threads_.empty()) {
+      lk.unlock();
+      Slot s = load_batch(b);
+      lk.lock();
+      ready_[b] = std::move(s);
+    } else {
+      cv_.wait(lk, [&] { return ready_.count(b) > 0; });
+    }
+    Slot s = std::move(ready_[b]);
+    ready_.erase(b);
+    ++consumed_;
+    for (auto& bs : s.bad) bad_.push_back(std::move(bs));
+    lk.unlock();
+    cv_.notify_all();
+    if (s.error) std::rethrow_exception(s.error);
+    return std::move(s.items);
+  }
+
+  /// Samples left out so far (skip policy), in batch order.
+  std::vector<BadSample> bad_samples() const {
+    std::lock_guard<std::mutex> lk(mu_);
+    return bad_;
+  }
+
+ private:
+  struct Slot {
+    std::vector<Item> items;
+    std::vector<BadSample> bad;
+    std::exception_ptr error;
+  };
+
+  Slot load_batch(std::size_t b) {
+    Slot s;
+    const auto& ids = batches_[b];
+    for (std::size_t j = 0; j < ids.size(); ++j) {
+      Rng rng(sample_seed(opt_.seed, b, j));
+      try {
+        s.items.push_back(load_(ids[j], rng));
+      } catch (const Error& e) {
+        if (opt_.on_bad == BadSamplePolicy::fail) {
+          s.error = std::current_exception();
+          break;
+        }
+        s.bad.push_back({ids[j], "", e.what()});
+      } catch (...) {
+        s.error = std::current_exception();
+        break;
+      }
+    }
+    return s;
+  }
+
+  void work() {
+    for (;;) {
+      std::size_t b;
+      {
+        std::unique_lock<std::mutex> lk(mu_);
+        cv_.wait(lk, [&] {
+          return stop_ || claimed_ >= batches_.size() || claimed_ < consumed_ + static_cast<std::size_t>(opt_.queue);
+        });
+        if (stop_ || claimed_ >= batches_.size()) return;
+        b = claimed_++;
+      }
+      Slot s = load_batch(b);
+      {
+        std::lock_guard<std::mutex> lk(mu_);
+        ready_[b] = std::move(s);
+      }
+      cv_.notify_all();
+    }
+  }
+
+  LoadFn load_;
+  std::vector<std::vector<index_t>> batches_;
+  LoaderOptions opt_;
+  mutable std::mutex mu_;
+  std::condition_variable cv_;
+  std::map<std::size_t, Slot> ready_;
+  std::size_t claimed_ = 0, consumed_ = 0;
+  bool stop_ = false;
+  std::vector<BadSample> bad_;
+  std::vector<std::thread> threads_;
+};
+
+/// A loader over any dataset with `PlaceSample get(index_t) const`; `transform`
+/// (optional) augments each sample with its own Rng.
+template <class Dataset>
+PrefetchLoader<PlaceSample> make_place_loader(const Dataset& ds, std::vector<std::vector<index_t>> batches,
+                                              LoaderOptions o = {},
+                                              std::function<void(PlaceSample&, Rng&)> transform = {}) {
+  return PrefetchLoader<PlaceSample>(
+      [&ds, transform](index_t i, Rng& rng) {
+        PlaceSample s = ds.get(i);
+        if (transform) transform(s, rng);
+        return s;
+      },
+      std::move(batches), o);
+}
+
+}  // namespace mssplace::data

@@ -1,0 +1,122 @@
+#pragma once
+// TripletMarginLoss (pytorch-metric-learning TripletMarginLoss(margin=0.2,
+// swap=True) with AvgNonZeroReducer, as OpenPlaceRecognition uses it, §8.2):
+//   l_t = max(0, d(a,p) - min(d(a,n), d(p,n)) + margin)       (swap)
+//   loss = mean of l_t over the triplets with l_t > 0; 0 when there are none
+// Distances are recomputed with gradient by the Distance policy. At a tie
+// d(a,n) == d(p,n) the gradient is split equally (torch.min's rule).
+#include <algorithm>
+#include <vector>
+
+#include "mssplace/loss/distance.hpp"
+#include "mssplace/mining/batch_hard.hpp"
+
+namespace mssplace {
+
+/// What a loss reports to the trainer and the batch-size policy.
+struct LossStats {
+  double loss = 0;
+  index_t num_triplets = 0;
+  index_t num_non_zero = 0;
+  double non_zero_rate = 1.0;  ///< num_non_zero / num_triplets; 1.0 without triplets (OPR's convention)
+  double mean_pos_dist = 0;    ///< mean d(a, p) over the triplets
+  double mean_neg_dist = 0;    ///< mean of the (swapped) negative distance over the triplets
+};
+
+template <class T>
+struct LossResult {
+  Var<T> loss;  ///< scalar, shape []
+  LossStats stats;
+};
+
+template <class Distance = EuclideanDistance>
+struct TripletMarginLoss {
+  struct Options {
+    double margin = 0.2;
+    bool swap = true;
+  };
+  Options opt;
+  Distance distance;
+
+  TripletMarginLoss() = default;
+  explicit TripletMarginLoss(Options o, Distance d = {}) : opt(o), distance(d) {}
+
+  template <class T>
+  LossResult<T> operator()(const Var<T>& emb, const Triplets& t) const {
+    auto& ctx = emb.context();
+    LossResult<T> r;
+    r.stats.num_triplets = static_cast<index_t>(t.size());
+    if (t.size() == 0) {
+      // zero loss that still depends on emb, so backward() gives zero gradients
+      r.loss = ctx.record("triplet_margin", Tensor<T>(Shape{}), {emb},
+                          [emb](Context<T>& c, const Tensor<T>&) { c.grad_sink(emb); });
+      return r;
+    }
+    std::vector<index_t> i_all, j_all;
+    const std::size_t k = t.size();
+    i_all.reserve(3 * k);
+    j_all.reserve(3 * k);
+    i_all.insert(i_all.end(), t.anchors.begin(), t.anchors.end());
+    j_all.insert(j_all.end(), t.positives.begin(), t.positives.end());
+    i_all.insert(i_all.end(), t.anchors.begin(), t.anchors.end());
+    j_all.insert(j_all.end(), t.negatives.begin(), t.negatives.end());
+    i_all.insert(i_all.end(), t.positives.begin(), t.positives.end());
+    j_all.insert(j_all.end(), t.negatives.begin(), t.negatives.end());
+    Var<T> d = distance.pairs(emb, i_all, j_all);  // [3k]: ap | an | pn
+
+    // The reduction is one small op. Forward as documented above.
+    // Backward: for an active triplet (l_t > 0), dl/dd_ap = 1/m, and dl/dd_an,
+    // dl/dd_pn = -1/m to the smaller one (each -1/(2m) at a tie, swap only),
+    // m = number of active triplets; inactive triplets get 0.
+    const Tensor<T>& dv = d.value();
+    std::vector<signed char> which(k);  // 0: an, 1: pn, 2: tie
+    double total = 0, sum_ap = 0, sum_neg = 0;
+    index_t active = 0;
+    std::vector<unsigned char> is_active(k, 0);
+    for (std::size_t q = 0; q < k; ++q) {
+      const T ap = dv[static_cast<index_t>(q)], an = dv[static_cast<index_t>(k + q)],
+              pn = dv[static_cast<index_t>(2 * k + q)];
+      T neg = an;
+      which[q] = 0;
+      if (opt.swap) {
+        if (pn < an) neg = pn, which[q] = 1;
+        else if (pn == an) which[q] = 2;
+      }
+      const double l = double(ap) - double(neg) + opt.margin;
+      sum_ap += double(ap);
+      sum_neg += double(neg);
+      if (l > 0) {
+        total += l;
+        ++active;
+        is_active[q] = 1;
+      }
+    }
+    r.stats.num_non_zero = active;
+    r.stats.non_zero_rate = double(active) / double(k);
+    r.stats.mean_pos_dist = sum_ap / double(k);
+    r.stats.mean_neg_dist = sum_neg / double(k);
+    const double value = active ? total / double(active) : 0.0;
+    r.stats.loss = value;
+    r.loss = ctx.record("triplet_margin", Tensor<T>::full(Shape{}, T(value)), {d},
+                        [d, which, is_active, active, k](Context<T>& c, const Tensor<T>& g) {
+                          auto* gd = c.grad_sink(d);
+                          if (!gd || active == 0) return;
+                          const T s = g[0] / T(active);
+                          for (std::size_t q = 0; q < k; ++q) {
+                            if (!is_active[q]) continue;
+                            (*gd)[static_cast<index_t>(q)] += s;
+                            if (which[q] == 0) (*gd)[static_cast<index_t>(k + q)] -= s;
+                            else if (which[q] == 1) (*gd)[static_cast<index_t>(2 * k + q)] -= s;
+                            else {
+                              (*gd)[static_cast<index_t>(k + q)] -= s / 2;
+                              (*gd)[static_cast<index_t>(2 * k + q)] -= s / 2;
+                            }
+                          }
+                        });
+    return r;
+  }
+};
+
+TripletMarginLoss()->TripletMarginLoss<EuclideanDistance>;
+
+}  // namespace mssplace

@@ -1,0 +1,193 @@
+#pragma once
+// batch_norm over [N, C] or [N, C, H, W] (PyTorch BatchNorm1d / BatchNorm2d).
+// Statistics per channel c over the M = N*H*W values of that channel.
+//   train: mu = mean, var = biased variance (divides by M), used to normalise;
+//          running_mean = (1-m) running_mean + m mu,
+//          running_var  = (1-m) running_var  + m var * M/(M-1)   (unbiased);
+//   eval:  mu, var = running_mean, running_var (constants).
+//   y = (x - mu) / sqrt(var + eps) * weight[c] + bias[c].
+#include <cmath>
+#include <vector>
+
+#include "mssplace/autograd/context.hpp"
+#include "mssplace/core/parallel.hpp"
+
+namespace mssplace::ops {
+
+struct BatchNormOptions {
+  double momentum = 0.1;
+  double eps = 1e-5;
+};
+
+namespace detail {
+
+/// The [N, C, S] view of a batch-norm input (S = H*W, or 1 for [N, C]).
+template <class T>
+using UArray = Eigen::Map<Eigen::Array<T, Eigen::Dynamic, 1>>;  // unaligned: runs start anywhere
+template <class T>
+using CUArray = Eigen::Map<const Eigen::Array<T, Eigen::Dynamic, 1>>;
+
+struct BnGeom {
+  index_t N, C, S;
+};
+
+/// Per-channel sums acc[2c], acc[2c+1] += f(c, offset, len) over every
+/// contiguous run of channel c. f(c, off, len, double* acc2). Deterministic.
+template <class F>
+std::vector<double> bn_reduce(const BnGeom& g, F&& f) {
+  std::vector<double> acc(static_cast<std::size_t>(2 * g.C), 0.0);
+  if (g.S > 1) {
+    parallel_for(0, g.C, [&](index_t c) {
+      for (index_t n = 0; n < g.N; ++n) f(c, (n * g.C + c) * g.S, g.S, &acc[static_cast<std::size_t>(2 * c)]);
+    });
+    return acc;
+  }
+  // [N, C]: rows are contiguous, so each thread sums a block of rows.
+  std::vector<std::vector<double>> part(static_cast<std::size_t>(std::max(1, num_threads())));
+  const int nt = parallel_chunks(
+      g.N,
+      [&](int t, index_t lo, index_t hi) {
+        auto& a = part[static_cast<std::size_t>(t)];
+        a.assign(static_cast<std::size_t>(2 * g.C), 0.0);
+        for (index_t n = lo; n < hi; ++n)
+          for (index_t c = 0; c < g.C; ++c) f(c, n * g.C + c, 1, &a[static_cast<std::size_t>(2 * c)]);
+      },
+      4096 / std::max<index_t>(1, g.C) + 1);
+  for (int t = 0; t < nt; ++t)
+    for (std::size_t i = 0; i < acc.size(); ++i) acc[i] += part[static_cast<std::size_t>(t)][i];
+  return acc;
+}
+
+/// Runs f(c, offset, len) over every contiguous run of every channel, in parallel.
+template <class F>
+void bn_apply(const BnGeom& g, F&& f) {
+  if (g.S > 1) {
+    parallel_for(0, g.N * g.C, [&](index_t nc) { f(nc % g.C, nc * g.S, g.S); });
+    return;
+  }
+  parallel_for(
+      0, g.N,
+      [&](index_t n) {
+        for (index_t c = 0; c < g.C; ++c) f(c, n * g.C + c, 1);
+      },
+      4096 / std::max<index_t>(1, g.C) + 1);
+}
+
+}  // namespace detail
+
+/// Backward (per channel, M values, xhat = (x - mu) * istd, istd = 1/sqrt(var+eps)):
+///   dweight += sum g*xhat,  dbias += sum g.
+///   eval (mu, var constant): dx += g * weight * istd.
+///   train (mu, var depend on x): with dxhat = g*weight,
+///     dvar = sum dxhat (x-mu) * (-1/2) istd^3,  dmu = -istd sum dxhat  (the dvar term
+///     through mu vanishes since sum (x-mu) = 0), dx = dxhat istd + dvar 2(x-mu)/M + dmu/M
+///     = weight istd (g - sum(g)/M - xhat sum(g xhat)/M).
+template <class T>
+Var<T> batch_norm(const Var<T>& x, const Var<T>& weight, const Var<T>& bias, Tensor<T>& running_mean,
+                  Tensor<T>& running_var, BatchNormOptions o = {}) {
+  const Shape& xs = x.shape();
+  MSSPLACE_CHECK(xs.rank() == 2 || xs.rank() == 4, ShapeError, "batch_norm: input has shape ", xs.str(),
+                 ", expected [N, C] or [N, C, H, W]");
+  const index_t C = xs[1];
+  check_shape("batch_norm", "weight", weight.shape(), Shape{C});
+  check_shape("batch_norm", "bias", bias.shape(), Shape{C});
+  check_shape("batch_norm", "running_mean", running_mean.shape(), Shape{C});
+  check_shape("batch_norm", "running_var", running_var.shape(), Shape{C});
+  MSSPLACE_CHECK(o.eps > 0 && o.momentum >= 0 && o.momentum <= 1, ValueError, "batch_norm: eps ", o.eps,
+                 " must be > 0 and momentum ", o.momentum, " in [0, 1]");
+  const detail::BnGeom g{xs[0], C, xs.rank() == 4 ? xs[2] * xs[3] : 1};
+  const index_t M = g.N * g.S;
+  auto& ctx = x.context();
+  const bool train = ctx.training();
+  MSSPLACE_CHECK(!train || M > 1, ValueError, "batch_norm: expected more than 1 value per channel when training, got input ",
+                 xs.str());
+  const Tensor<T> xv = x.value();
+  const T* xp = xv.data();
+
+  // Per-channel mean and inverse std (double), and the affine map y = a x + b.
+  std::vector<double> mean(static_cast<std::size_t>(C)), istd(static_cast<std::size_t>(C));
+  if (train) {
+    auto s1 = detail::bn_reduce(g, [&](index_t, index_t off, index_t len, double* a) {
+      a[0] += static_cast<double>(detail::CUArray<T>(xp + off, len).sum());
+    });
+    for (index_t c = 0; c < C; ++c) mean[static_cast<std::size_t>(c)] = s1[static_cast<std::size_t>(2 * c)] / double(M);
+    auto s2 = detail::bn_reduce(g, [&](index_t c, index_t off, index_t len, double* a) {
+      const T mu = static_cast<T>(mean[static_cast<std::size_t>(c)]);
+      a[0] += static_cast<double>((detail::CUArray<T>(xp + off, len) - mu).square().sum());
+    });
+    const double m = o.momentum;
+    for (index_t c = 0; c < C; ++c) {
+      const auto k = static_cast<std::size_t>(c);
+      const double var = s2[2 * k] / double(M);
+      istd[k] = 1.0 / std::sqrt(var + o.eps);
+      running_mean[c] = static_cast<T>((1 - m) * double(running_mean[c]) + m * mean[k]);
+      running_var[c] = static_cast<T>((1 - m) * double(running_var[c]) + m * var * double(M) / double(M - 1));
+    }
+  } else {
+    for (index_t c = 0; c < C; ++c) {
+      mean[static_cast<std::size_t>(c)] = double(running_mean[c]);
+      istd[static_cast<std::size_t>(c)] = 1.0 / std::sqrt(double(running_var[c]) + o.eps);
+    }
+  }
+  std::vector<T> a(static_cast<std::size_t>(C)), b(static_cast<std::size_t>(C));
+  for (index_t c = 0; c < C; ++c) {
+    const auto k = static_cast<std::size_t>(c);
+    const double ak = double(weight.value()[c]) * istd[k];
+    a[k] = static_cast<T>(ak);
+    b[k] = static_cast<T>(double(bias.value()[c]) - mean[k] * ak);
+  }
+  Tensor<T> out = Tensor<T>::empty(xs);
+  T* yp = out.data();
+  detail::bn_apply(g, [&](index_t c, index_t off, index_t len) {
+    const auto k = static_cast<std::size_t>(c);
+    detail::UArray<T>(yp + off, len) = detail::CUArray<T>(xp + off, len) * a[k] + b[k];
+  });
+
+  const Tensor<T> wv = weight.value();
+  auto backward = [x, weight, bias, xv, wv, g, M, train, mean = std::move(mean), istd = std::move(istd)](
+                      Context<T>& c, const Tensor<T>& gy) {
+    Tensor<T>* gx = c.grad_sink(x);
+    Tensor<T>* gw = c.grad_sink(weight);
+    Tensor<T>* gb = c.grad_sink(bias);
+    const T* xp = xv.data();
+    const T* gp = gy.data();
+    // sums[2c] = sum g, sums[2c+1] = sum g*(x - mu)
+    auto sums = detail::bn_reduce(g, [&](index_t ch, index_t off, index_t len, double* a) {
+      const T mu = static_cast<T>(mean[static_cast<std::size_t>(ch)]);
+      const auto gg = detail::CUArray<T>(gp + off, len);
+      a[0] += static_cast<double>(gg.sum());
+      a[1] += static_cast<double>((gg * (detail::CUArray<T>(xp + off, len) - mu)).sum());
+    });
+    for (index_t ch = 0; ch < g.C; ++ch) {
+      const auto k = static_cast<std::size_t>(ch);
+      if (gw) (*gw)[ch] += static_cast<T>(sums[2 * k + 1] * istd[k]);  // sum g*xhat
+      if (gb) (*gb)[ch] += static_cast<T>(sums[2 * k]);
+    }
+    if (!gx) return;
+    // dx = k1 g + k2 (x - mu) + k3 per channel.
+    std::vector<T> k1(static_cast<std::size_t>(g.C)), k2(k1.size()), k3(k1.size());
+    for (index_t ch = 0; ch < g.C; ++ch) {
+      const auto k = static_cast<std::size_t>(ch);
+      const double A = double(wv[ch]) * istd[k];
+      k1[k] = static_cast<T>(A);
+      if (train) {
+        const double sgx = sums[2 * k + 1] * istd[k];  // sum g*xhat
+        k2[k] = static_cast<T>(-A * istd[k] * sgx / double(M));
+        k3[k] = static_cast<T>(-A * sums[2 * k] / double(M));
+      } else {
+        k2[k] = T(0);
+        k3[k] = T(0);
+      }
+    }
+    T* dxp = gx->data();
+    detail::bn_apply(g, [&](index_t ch, index_t off, index_t len) {
+      const auto k = static_cast<std::size_t>(ch);
+      const T mu = static_cast<T>(mean[k]);
+      detail::UArray<T>(dxp + off, len) +=
+          detail::CUArray<T>(gp + off, len) * k1[k] + (detail::CUArray<T>(xp + off, len) - mu) * k2[k] + k3[k];
+    });
+  };
+  return ctx.record("batch_norm", std::move(out), {x, weight, bias}, std::move(backward));
+}
+
+}  // namespace mssplace::ops

@@ -1,0 +1,228 @@
+#pragma once
+// conv2d: 2-D cross-correlation, NCHW, dilation 1, groups 1 (PyTorch Conv2d).
+//   y[n, o, oy, ox] = b[o] + sum_{c,i,j} w[o, c, i, j] * x[n, c, oy*s - p + i, ox*s - p + j]
+// with zero padding; Ho = floor((H + 2p - kh) / s) + 1 (likewise Wo).
+//
+// Implementation: per batch item, im2col (col[c*kh*kw + i*kw + j, oy*Wo + ox])
+// followed by one GEMM Y_n[Cout, P] = W[Cout, K] col_n[K, P] (K = Cin*kh*kw,
+// P = Ho*Wo). A 1x1 stride-1 unpadded conv is a plain GEMM on X_n[Cin, H*W]
+// without im2col. When the batch has at least as many items as threads the
+// items are split across the OpenMP pool and each GEMM runs single-threaded;
+// otherwise items run in turn and each GEMM uses the whole pool.
+#include <algorithm>
+#include <cstring>
+#include <type_traits>
+#include <vector>
+
+#include "mssplace/autograd/context.hpp"
+#include "mssplace/core/parallel.hpp"
+#include "mssplace/ops/gemm.hpp"
+
+namespace mssplace::ops {
+
+struct Conv2dOptions {
+  int stride = 1;
+  int padding = 0;
+};
+
+namespace detail {
+
+struct ConvGeom {
+  index_t N, Cin, H, W, Cout, kh, kw, stride, pad, Ho, Wo;
+  index_t K() const { return Cin * kh * kw; }
+  index_t P() const { return Ho * Wo; }
+  bool pointwise() const { return kh == 1 && kw == 1 && stride == 1 && pad == 0; }
+};
+
+/// col[K, P] from one image x[Cin, H, W]; out-of-image taps are 0.
+template <class T>
+void im2col(const T* x, const ConvGeom& g, T* col) {
+  const index_t H = g.H, W = g.W, Ho = g.Ho, Wo = g.Wo, s = g.stride, p = g.pad;
+  for (index_t c = 0; c < g.Cin; ++c) {
+    const T* xc = x + c * H * W;
+    for (index_t i = 0; i < g.kh; ++i) {
+      for (index_t j = 0; j < g.kw; ++j) {
+        T* row = col + ((c * g.kh + i) * g.kw + j) * Ho * Wo;
+        // valid ox: 0 <= ox*s - p + j < W
+        const index_t ox0 = std::min(Wo, std::max<index_t>(0, (p - j + s - 1) / s));
+        const index_t ox1 = std::max(ox0, std::min(Wo, (W + p - j + s - 1) / s));
+        for (index_t oy = 0; oy < Ho; ++oy) {
+          T* r = row + oy * Wo;
+          const index_t iy = oy * s - p + i;
+          if (iy < 0 || iy >= H) {
+            std::fill_n(r, Wo, T(0));
+            continue;
+          }
+          const T* xr = xc + iy * W - p + j;
+          std::fill_n(r, ox0, T(0));
+          if (s == 1) {
+            std::memcpy(r + ox0, xr + ox0, static_cast<std::size_t>(ox1 - ox0) * sizeof(T));
+          } else {
+            for (index_t ox = ox0; ox < ox1; ++ox) r[ox] = xr[ox * s];
+          }
+          std::fill(r + ox1, r + Wo, T(0));
+        }
+      }
+    }
+  }
+}
+
+/// dx[Cin, H, W] += the transpose of im2col applied to dcol[K, P].
+template <class T>
+void col2im_add(const T* col, const ConvGeom& g, T* dx) {
+  const index_t H = g.H, W = g.W, Ho = g.Ho, Wo = g.Wo, s = g.stride, p = g.pad;
+  for (index_t c = 0; c < g.Cin; ++c) {
+    T* xc = dx + c * H * W;
+    for (index_t i = 0; i < g.kh; ++i) {
+      for (index_t j = 0; j < g.kw; ++j) {
+        const T* row = col + ((c * g.kh + i) * g.kw + j) * Ho * Wo;
+        const index_t ox0 = std::min(Wo, std::max<index_t>(0, (p - j + s - 1) / s));
+        const index_t ox1 = std::max(ox0, std::min(Wo, (W + p - j + s - 1) / s));
+        for (index_t oy = 0; oy < Ho; ++oy) {
+          const index_t iy = oy * s - p + i;
+          if (iy < 0 || iy >= H) continue;
+          const T* r = row + oy * Wo;
+          T* xr = xc + iy * W - p + j;
+          if (s == 1) {
+            for (index_t ox = ox0; ox < ox1; ++ox) xr[ox] += r[ox];
+          } else {
+            for (index_t ox = ox0; ox < ox1; ++ox) xr[ox * s] += r[ox];
+          }
+        }
+      }
+    }
+  }
+}
+
+/// Batch items are split across threads (single-threaded GEMMs) when there are
+/// at least this many items per thread; else each GEMM uses the whole pool.
+/// 0 forces whole-pool GEMMs (benchmarks compare both).
+inline int& conv_items_per_thread() {
+  static int v = 1;
+  return v;
+}
+
+/// Runs f(tid, n_lo, n_hi) over batch items: split across threads when the
+/// batch is big enough, else one call (GEMMs inside then use the pool).
+template <class F>
+int for_batch_items(index_t N, F&& f) {
+  const int per = conv_items_per_thread();
+  if (per > 0 && !in_parallel() && num_threads() > 1 && N >= index_t(per) * num_threads())
+    return parallel_chunks(N, f, per);
+  f(0, index_t{0}, N);
+  return 1;
+}
+
+}  // namespace detail
+
+/// x [N, Cin, H, W], w [Cout, Cin, kh, kw], bias [Cout] or nullptr -> [N, Cout, Ho, Wo].
+///
+/// Backward, per item n with col_n = im2col(x_n) and G_n = dL/dy_n as [Cout, P]:
+///   y_n = W col_n + b 1^T  =>  dW += G_n col_n^T,  db += G_n 1 (row sums),
+///   dcol_n = W^T G_n,  dx_n += col2im(dcol_n)  (col2im is im2col's transpose:
+///   every tap that read x[c, iy, ix] sends its gradient back there).
+/// col_n is recomputed in backward instead of stored (it is K/Cin times x).
+template <class T>
+/// (bias is a non-deduced context, so a literal nullptr works.)
+Var<T> conv2d(const Var<T>& x, const Var<T>& w, const std::type_identity_t<Var<T>>* bias, Conv2dOptions o = {}) {
+  check_rank("conv2d", "input", x.shape(), 4);
+  check_rank("conv2d", "weight", w.shape(), 4);
+  MSSPLACE_CHECK(o.stride >= 1 && o.padding >= 0, ValueError, "conv2d: stride ", o.stride, " and padding ",
+                 o.padding, " must be >= 1 and >= 0");
+  MSSPLACE_CHECK(x.dim(1) == w.dim(1), ShapeError, "conv2d: input ", x.shape().str(), " has ", x.dim(1),
+                 " channels but weight ", w.shape().str(), " expects ", w.dim(1));
+  if (bias) check_shape("conv2d", "bias", bias->shape(), Shape{w.dim(0)});
+  detail::ConvGeom g{x.dim(0), x.dim(1), x.dim(2), x.dim(3), w.dim(0), w.dim(2), w.dim(3), o.stride, o.padding, 0, 0};
+  MSSPLACE_CHECK(g.H + 2 * g.pad >= g.kh && g.W + 2 * g.pad >= g.kw, ShapeError, "conv2d: input ", x.shape().str(),
+                 " with padding ", g.pad, " is smaller than the kernel ", w.shape().str());
+  g.Ho = (g.H + 2 * g.pad - g.kh) / g.stride + 1;
+  g.Wo = (g.W + 2 * g.pad - g.kw) / g.stride + 1;
+
+  auto& ctx = x.context();
+  const Tensor<T> xv = x.value(), wv = w.value();
+  Tensor<T> out = Tensor<T>::empty(Shape{g.N, g.Cout, g.Ho, g.Wo});
+  const index_t K = g.K(), P = g.P(), in_item = g.Cin * g.H * g.W, out_item = g.Cout * P;
+  const T* bp = bias ? bias->value().data() : nullptr;
+  T* yp = out.data();
+  detail::for_batch_items(g.N, [&](int, index_t lo, index_t hi) {
+    Tensor<T> col = g.pointwise() ? Tensor<T>() : Tensor<T>::empty(Shape{K, P});
+    for (index_t n = lo; n < hi; ++n) {
+      const T* xn = xv.data() + n * in_item;
+      const T* cn = xn;
+      if (!g.pointwise()) {
+        detail::im2col(xn, g, col.data());
+        cn = col.data();
+      }
+      T* yn = yp + n * out_item;
+      detail::gemm<T>(false, false, g.Cout, P, K, T(1), wv.data(), K, cn, P, T(0), yn, P);
+      if (bp)
+        for (index_t co = 0; co < g.Cout; ++co) {
+          T* r = yn + co * P;
+          const T b = bp[co];
+          for (index_t q = 0; q < P; ++q) r[q] += b;
+        }
+    }
+  });
+
+  auto backward = [x, w, xv, wv, g](Context<T>& c, const Tensor<T>& gy, Tensor<T>* gb) {
+    Tensor<T>* gx = c.grad_sink(x);
+    Tensor<T>* gw = c.grad_sink(w);
+    const index_t K = g.K(), P = g.P(), in_item = g.Cin * g.H * g.W, out_item = g.Cout * P;
+    if (gb) {  // db[o] += sum over n and pixels of gy
+      for (index_t n = 0; n < g.N; ++n)
+        for (index_t co = 0; co < g.Cout; ++co)
+          (*gb)[co] += Eigen::Map<const Eigen::Array<T, Eigen::Dynamic, 1>>(gy.data() + n * out_item + co * P, P).sum();
+    }
+    if (!gx && !gw) return;
+    // Per-thread partial dW (combined in thread order: deterministic).
+    std::vector<Tensor<T>> dw_part(static_cast<std::size_t>(std::max(1, num_threads())));
+    const int nt = detail::for_batch_items(g.N, [&](int tid, index_t lo, index_t hi) {
+      Tensor<T> col, dcol;
+      T* dw = nullptr;
+      if (gw) {
+        if (tid == 0 && lo == 0 && hi == g.N) {
+          dw = gw->data();  // one chunk: accumulate straight into the gradient
+        } else {
+          dw_part[static_cast<std::size_t>(tid)] = Tensor<T>(wv.shape());
+          dw = dw_part[static_cast<std::size_t>(tid)].data();
+        }
+      }
+      if (!g.pointwise()) {
+        if (gw) col = Tensor<T>::empty(Shape{K, P});
+        if (gx) dcol = Tensor<T>::empty(Shape{K, P});
+      }
+      for (index_t n = lo; n < hi; ++n) {
+        const T* gyn = gy.data() + n * out_item;
+        const T* xn = xv.data() + n * in_item;
+        if (gw) {
+          const T* cn = xn;
+          if (!g.pointwise()) {
+            detail::im2col(xn, g, col.data());
+            cn = col.data();
+          }
+          detail::gemm<T>(false, true, g.Cout, K, P, T(1), gyn, P, cn, P, T(1), dw, K);
+        }
+        if (gx) {
+          T* gxn = gx->data() + n * in_item;
+          if (g.pointwise()) {
+            detail::gemm<T>(true, false, K, P, g.Cout, T(1), wv.data(), K, gyn, P, T(1), gxn, P);
+          } else {
+            detail::gemm<T>(true, false, K, P, g.Cout, T(1), wv.data(), K, gyn, P, T(0), dcol.data(), P);
+            detail::col2im_add(dcol.data(), g, gxn);
+          }
+        }
+      }
+    });
+    if (gw && nt > 1)
+      for (int t = 0; t < nt; ++t)
+        if (dw_part[static_cast<std::size_t>(t)].defined()) gw->array() += dw_part[static_cast<std::size_t>(t)].array();
+  };
+  if (!bias)
+    return ctx.record("conv2d", std::move(out), {x, w},
+                      [backward](Context<T>& c, const Tensor<T>& gy) { backward(c, gy, nullptr); });
+  Var<T> b = *bias;
+  return ctx.record("conv2d", std::move(out), {x, w, b},
+                    [backward, b](Context<T>& c, const Tensor<T>& gy) { backward(c, gy, c.grad_sink(b)); });
+}
+
+}  // namespace mssplace::ops

@@ -1,0 +1,206 @@
+#pragma once
+// Generalized sparse convolution (MinkowskiEngine 0.5.4 semantics, reference §6):
+//   sparse::conv           stride 1 keeps the map; stride S outputs floor(c/(sS))*(sS) sites;
+//   sparse::conv_transpose outputs the existing finer map (or generates one);
+//   kernel 1, stride 1     is a plain matmul F W with W [Cin, Cout].
+// Weights are [K^D, Cin, Cout] (x-fastest kernel index), [Cin, Cout] for K = 1.
+//
+// Kernel: gather - GEMM - scatter per kernel index. The kernel indices are split
+// into one bin per thread (largest first onto the least-loaded bin, a fixed
+// rule, so results are deterministic for a given thread count); each bin
+// accumulates into its own buffer (bin 0 into the output), summed afterwards.
+// When every output row has one contribution (strided and transposed k2 s2
+// maps), all bins write the output directly. The identity index of a stride-1
+// map (the centre) is a GEMM on the whole feature matrix, without gathering.
+#include <algorithm>
+#include <memory>
+#include <numeric>
+#include <vector>
+
+#include "mssplace/core/parallel.hpp"
+#include "mssplace/ops/linear.hpp"
+#include "mssplace/sparse/sparse_tensor.hpp"
+
+namespace mssplace::sparse {
+
+struct ConvOptions {
+  int kernel = 3;
+  int stride = 1;
+};
+
+namespace detail {
+
+template <class T>
+using CMap = Eigen::Map<const RowMatrix<T>>;
+template <class T>
+using MMap = Eigen::Map<RowMatrix<T>>;
+
+/// Kernel indices per bin: largest pair count first, each onto the least-loaded bin.
+inline std::vector<std::vector<int>> balance(const KernelMap& km, int bins) {
+  std::vector<int> order;
+  for (int k = 0; k < km.volume; ++k)
+    if (km.pairs(k) > 0) order.push_back(k);
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return km.pairs(a) > km.pairs(b); });
+  std::vector<std::vector<int>> out(static_cast<std::size_t>(bins));
+  std::vector<index_t> load(static_cast<std::size_t>(bins), 0);
+  for (int k : order) {
+    const auto b = static_cast<std::size_t>(std::min_element(load.begin(), load.end()) - load.begin());
+    out[b].push_back(k);
+    load[b] += km.pairs(k);
+  }
+  for (auto& v : out) std::sort(v.begin(), v.end());
+  return out;
+}
+
+inline int conv_bins(const KernelMap& km, index_t cin, index_t cout) {
+  const double work = double(km.total_pairs()) * double(cin) * double(cout);
+  if (work < 4e5 || in_parallel()) return 1;
+  return std::max(1, std::min(num_threads(), km.volume));
+}
+
+/// Y[dst rows] += (X[src rows] W) for the pairs of one kernel index; scratch holds 2 gathered blocks.
+template <class T>
+void gemm_pairs(const T* X, index_t cx, const T* Wk, bool transpose_w, index_t cy, T* Y, const std::int32_t* src,
+                const std::int32_t* dst, index_t n, std::vector<T>& scratch) {
+  scratch.resize(static_cast<std::size_t>(n * (cx + cy)));
+  T* g = scratch.data();
+  T* p = g + n * cx;
+  for (index_t i = 0; i < n; ++i) std::copy_n(X + index_t(src[i]) * cx, cx, g + i * cx);
+  CMap<T> G(g, n, cx);
+  MMap<T> P(p, n, cy);
+  if (!transpose_w)
+    P.noalias() = G * CMap<T>(Wk, cx, cy);
+  else
+    P.noalias() = G * CMap<T>(Wk, cy, cx).transpose();
+  for (index_t i = 0; i < n; ++i) {
+    T* y = Y + index_t(dst[i]) * cy;
+    const T* q = p + i * cy;
+    for (index_t j = 0; j < cy; ++j) y[j] += q[j];
+  }
+}
+
+/// out[n_out, cy] += sum over k of the map's contributions, Y = X W_k (or X W_k^T with
+/// in/out exchanged when backward = true). Parallel over bins of kernel indices.
+template <class T>
+void conv_accumulate(const KernelMap& km, const T* X, index_t cx, const T* W, bool backward, index_t cy, Tensor<T>& out) {
+  const int nb = conv_bins(km, cx, cy);
+  const auto bins = balance(km, nb);
+  const bool direct = backward ? km.in_unique : km.out_unique;
+  const index_t n_dst = out.dim(0);
+  std::vector<Tensor<T>> buf(static_cast<std::size_t>(nb));
+  for (int b = 1; b < nb; ++b)
+    if (!direct) buf[static_cast<std::size_t>(b)] = Tensor<T>(Shape{n_dst, cy});
+  parallel_chunks(nb, [&](int, std::int64_t lo, std::int64_t hi) {
+    std::vector<T> scratch;
+    for (std::int64_t b = lo; b < hi; ++b) {
+      T* Y = (b == 0 || direct) ? out.data() : buf[static_cast<std::size_t>(b)].data();
+      for (int k : bins[static_cast<std::size_t>(b)]) {
+        const T* Wk = W + index_t(k) * cx * cy;
+        const std::int32_t* src = backward ? km.out(k) : km.in(k);
+        const std::int32_t* dst = backward ? km.in(k) : km.out(k);
+        if (k == km.identity_k) {
+          MMap<T> Ym(Y, n_dst, cy);
+          CMap<T> Xm(X, n_dst, cx);
+          if (!backward)
+            Ym.noalias() += Xm * CMap<T>(Wk, cx, cy);
+          else
+            Ym.noalias() += Xm * CMap<T>(Wk, cy, cx).transpose();
+        } else {
+          gemm_pairs(X, cx, Wk, backward, cy, Y, src, dst, km.pairs(k), scratch);
+        }
+      }
+    }
+  });
+  if (nb > 1 && !direct) {
+    T* o = out.data();
+    const index_t n = out.numel();
+    parallel_chunks(n, [&](int, std::int64_t lo, std::int64_t hi) {
+      for (int b = 1; b < nb; ++b) {
+        const T* s = buf[static_cast<std::size_t>(b)].data();
+        for (std::int64_t i = lo; i < hi; ++i) o[i] += s[i];
+      }
+    }, 1 << 14);
+  }
+}
+
+/// dW_k += X[in rows]^T G[out rows] for every k (each k owns its slice: no conflicts).
+template <class T>
+void conv_weight_grad(const KernelMap& km, const T* X, index_t cin, const T* G, index_t cout, T* dW) {
+  const int nb = conv_bins(km, cin, cout);
+  const auto bins = balance(km, nb);
+  parallel_chunks(nb, [&](int, std::int64_t lo, std::int64_t hi) {
+    std::vector<T> scratch;
+    for (std::int64_t b = lo; b < hi; ++b)
+      for (int k : bins[static_cast<std::size_t>(b)]) {
+        MMap<T> dWk(dW + index_t(k) * cin * cout, cin, cout);
+        if (k == km.identity_k) {
+          dWk.noalias() += CMap<T>(X, km.n_in, cin).transpose() * CMap<T>(G, km.n_out, cout);
+          continue;
+        }
+        const index_t n = km.pairs(k);
+        scratch.resize(static_cast<std::size_t>(n * (cin + cout)));
+        T* xg = scratch.data();
+        T* gg = xg + n * cin;
+        const std::int32_t* in = km.in(k);
+        const std::int32_t* out = km.out(k);
+        for (index_t i = 0; i < n; ++i) {
+          std::copy_n(X + index_t(in[i]) * cin, cin, xg + i * cin);
+          std::copy_n(G + index_t(out[i]) * cout, cout, gg + i * cout);
+        }
+        dWk.noalias() += CMap<T>(xg, n, cin).transpose() * CMap<T>(gg, n, cout);
+      }
+  });
+}
+
+/// Features [n_out, Cout] = sum_k scatter(gather(x) W_k) over a kernel map.
+/// Backward: dX[in] += dY[out] W_k^T, dW_k += X[in]^T dY[out] (same pairs, roles exchanged).
+template <class T>
+Var<T> kernel_conv(const char* op, const Var<T>& x, const Var<T>& w, std::shared_ptr<const KernelMap> km) {
+  const index_t cin = x.dim(1), cout = w.dim(-1);
+  Tensor<T> out(Shape{km->n_out, cout});
+  const Tensor<T> xv = x.value(), wv = w.value();
+  conv_accumulate(*km, xv.data(), cin, wv.data(), false, cout, out);
+  return x.context().record(op, std::move(out), {x, w}, [x, w, xv, wv, km, cin, cout](Context<T>& c, const Tensor<T>& g) {
+    if (auto* gx = c.grad_sink(x)) conv_accumulate(*km, g.data(), cout, wv.data(), true, cin, *gx);
+    if (auto* gw = c.grad_sink(w)) conv_weight_grad(*km, xv.data(), cin, g.data(), cout, gw->data());
+  });
+}
+
+template <int D, class T>
+void check_weight(const char* op, const SparseTensor<D, T>& x, const Var<T>& w, int kernel) {
+  MSSPLACE_CHECK(kernel >= 1, ValueError, op, ": kernel size ", kernel, " must be >= 1");
+  const index_t V = kernel_volume(kernel, D);
+  const bool ok = V == 1 ? (w.shape().rank() == 2 && w.dim(0) == x.channels())
+                         : (w.shape().rank() == 3 && w.dim(0) == V && w.dim(1) == x.channels());
+  MSSPLACE_CHECK(ok, ShapeError, op, ": kernel has shape ", w.shape().str(), ", expected ",
+                 V == 1 ? "[" + std::to_string(x.channels()) + ", Cout]"
+                        : "[" + std::to_string(V) + ", " + std::to_string(x.channels()) + ", Cout]",
+                 " for kernel size ", kernel, " and ", x.channels(), " input channels");
+}
+
+}  // namespace detail
+
+/// Sparse convolution of x with kernel w (see the header comment for shapes and semantics).
+template <int D, class T>
+SparseTensor<D, T> conv(const SparseTensor<D, T>& x, const Var<T>& w, ConvOptions o = {}) {
+  detail::check_weight("sparse::conv", x, w, o.kernel);
+  MSSPLACE_CHECK(o.stride >= 1, ValueError, "sparse::conv: stride ", o.stride, " must be >= 1");
+  if (o.kernel == 1 && o.stride == 1) return x.with_feats(ops::matmul(x.feats, w));
+  const int out_stride = x.manager->strided(x.stride, o.stride);
+  auto km = x.manager->kernel_map(x.stride, out_stride, KernelSpec{o.kernel, o.stride, false});
+  return SparseTensor<D, T>{detail::kernel_conv("sparse_conv", x.feats, w, std::move(km)), x.manager, out_stride};
+}
+
+/// Transposed sparse convolution (default k2 s2): output stride x.stride / S on the existing
+/// map at that stride; each fine site f gets W[idx((f - c)/(s/S))]^T x(c) from its parent c.
+template <int D, class T>
+SparseTensor<D, T> conv_transpose(const SparseTensor<D, T>& x, const Var<T>& w, ConvOptions o = {2, 2}) {
+  detail::check_weight("sparse::conv_transpose", x, w, o.kernel);
+  MSSPLACE_CHECK(o.stride >= 1, ValueError, "sparse::conv_transpose: stride ", o.stride, " must be >= 1");
+  const int out_stride = x.manager->transposed(x.stride, o.kernel, o.stride);
+  auto km = x.manager->kernel_map(x.stride, out_stride, KernelSpec{o.kernel, o.stride, true});
+  return SparseTensor<D, T>{detail::kernel_conv("sparse_conv_transpose", x.feats, w, std::move(km)), x.manager,
+                            out_stride};
+}
+
+}  // namespace mssplace::sparse

@@ -1,0 +1,3 @@
+#pragma once
+// Utilities: progress reporting.
+#include "mssplace/util/progress.hpp"

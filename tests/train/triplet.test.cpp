@@ -1,0 +1,89 @@
+// Distance, batch-hard miner and triplet margin loss against the PyTorch
+// reimplementation of OPR's miner + pml's TripletMarginLoss (tools/golden/triplet.py).
+#include <doctest/doctest.h>
+
+#include <mssplace/autograd/gradcheck.hpp>
+#include <mssplace/loss/triplet_margin.hpp>
+
+#include "support/testing.hpp"
+
+using namespace mssplace;
+
+namespace {
+std::vector<Position> positions(const Tensor<double>& p) {
+  std::vector<Position> out;
+  for (index_t i = 0; i < p.dim(0); ++i) out.push_back({p.at(i, 0), p.at(i, 1)});
+  return out;
+}
+}  // namespace
+
+TEST_SUITE("train") {
+  TEST_CASE("masks: positives 0 < d < 10 strict, negatives d > 50") {
+    auto m = make_masks({{0, 0}, {0, 10}, {0, 9.999}, {0, 50}, {0, 50.001}, {0, 0}});
+    CHECK_FALSE(m.positives(0, 0));
+    CHECK_FALSE(m.positives(0, 5));  // exact duplicate is not a positive
+    CHECK_FALSE(m.positives(0, 1));  // 10 m is not < 10
+    CHECK(m.positives(0, 2));
+    CHECK_FALSE(m.negatives(0, 3));  // 50 m is not > 50
+    CHECK(m.negatives(0, 4));
+  }
+
+  TEST_CASE("miner and loss equal the PyTorch reference (generic, ties, dropped anchors, all-zero)") {
+    auto g = testing::golden("triplet");
+    for (const char* name : {"generic", "ties", "dropped", "zero"}) {
+      CAPTURE(name);
+      const std::string n = name;
+      auto emb = g.get<double>(n + ".emb");
+      auto masks = make_masks(positions(g.get<double>(n + ".pos")));
+      Context<double> ctx(Mode::train);
+      auto x = ctx.input(emb, true);
+      BatchHardMiner miner;
+      Triplets t = miner.mine(EuclideanDistance{}.matrix(emb), masks);
+      CHECK(t.anchors == g.at(n + ".a").values<index_t>());
+      CHECK(t.positives == g.at(n + ".p").values<index_t>());
+      CHECK(t.negatives == g.at(n + ".n").values<index_t>());
+      TripletMarginLoss loss;
+      auto r = loss(x, t);
+      CHECK(r.loss.item() == doctest::Approx(g.at(n + ".loss").values<double>()[0]).epsilon(1e-12));
+      CHECK(r.stats.num_non_zero == g.at(n + ".non_zero").values<index_t>()[0]);
+      CHECK(r.stats.num_triplets == static_cast<index_t>(t.size()));
+      ctx.backward(r.loss);
+      auto want = g.get<double>(n + ".grad");
+      CHECK(testing::max_rel_diff(x.grad(), want, 1e-12) < 1e-9);
+    }
+  }
+
+  TEST_CASE("no triplets: zero loss, zero gradient, rate 1") {
+    Context<double> ctx(Mode::train);
+    auto x = ctx.input(testing::random_tensor({4, 3}, 1), true);
+    auto r = TripletMarginLoss{}(x, Triplets{});
+    CHECK(r.loss.item() == 0.0);
+    CHECK(r.stats.non_zero_rate == 1.0);
+    ctx.backward(r.loss);
+    CHECK(x.grad().array().abs().maxCoeff() == 0.0);
+  }
+
+  TEST_CASE("loss gradient by finite differences (swap on and off)") {
+    Triplets t{{0, 1, 2, 3}, {1, 0, 3, 2}, {4, 5, 5, 4}};
+    for (bool swap : {true, false}) {
+      TripletMarginLoss loss({.margin = 1.5, .swap = swap});
+      auto r = gradcheck(
+          [&](Context<double>&, const std::vector<Var<double>>& v) { return loss(v[0], t).loss; },
+          {testing::random_tensor({6, 5}, 11)});
+      CHECK_MESSAGE(r.ok, r.report);
+    }
+    auto r = gradcheck(
+        [&](Context<double>&, const std::vector<Var<double>>& v) {
+          return EuclideanDistance{}.pairs(v[0], {0, 1, 2}, {3, 4, 0});
+        },
+        {testing::random_tensor({5, 4}, 12)});
+    CHECK_MESSAGE(r.ok, r.report);
+  }
+
+  TEST_CASE("bad input") {
+    Context<double> ctx;
+    auto x = ctx.input(testing::random_tensor({3, 2}, 1));
+    CHECK_THROWS_AS(EuclideanDistance{}.pairs(x, {0}, {3}), ShapeError);
+    CHECK_THROWS_AS(make_masks({{0, 0}, {std::nan(""), 0}}), ValueError);
+  }
+}
