@@ -68,7 +68,7 @@ if(PROJECT_IS_TOP_LEVEL)
   endif()
   add_library(mssplace_warnings INTERFACE)
   target_compile_options(mssplace_warnings INTERFACE -Wall -Wextra -Werror
-    -Wno-maybe-uninitialized -Wno-uninitialized)  # GCC 12 false positives inside avx512fintrin.h (Eigen, -march=native)
+    -Wno-maybe-uninitialized -Wno-uninitialized -Wno-missing-field-initializers)  # GCC 12 false positives inside avx512fintrin.h (Eigen, -march=native)
   # Eigen's own headers are system headers, so -Werror only sees our code.
   add_library(mssplace_native INTERFACE)
   option(MSSPLACE_NATIVE "Compile our tests/benchmarks/apps with -march=native" ON)

@@ -1,6 +1,9 @@
 #pragma once
 // Datasets: CSV, image and point-cloud file I/O, the Oxford / NCLT / KITTI
-// loaders, camera setups, batches and the prefetching loader.
+// loaders, camera setups, batches, the prefetching loader and the train-time
+// augmentations (augment_*.hpp, reference §8.8).
+#include "mssplace/data/augment_cloud.hpp"
+#include "mssplace/data/augment_image.hpp"
 #include "mssplace/data/cameras.hpp"
 #include "mssplace/data/cloud_io.hpp"
 #include "mssplace/data/csv.hpp"

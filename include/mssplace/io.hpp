@@ -1,5 +1,6 @@
 #pragma once
-// File formats: safetensors, atomic writes.
+// File formats: safetensors, .npy, atomic writes, state dicts.
 #include "mssplace/io/atomic_file.hpp"
+#include "mssplace/io/npy.hpp"
 #include "mssplace/io/safetensors.hpp"
 #include "mssplace/io/state_dict.hpp"

@@ -11,3 +11,7 @@
 #include "mssplace/layers/mlp.hpp"
 #include "mssplace/layers/pool2d.hpp"
 #include "mssplace/layers/self_attention.hpp"
+#include "mssplace/layers/eca.hpp"
+#include "mssplace/layers/sparse_batch_norm.hpp"
+#include "mssplace/layers/sparse_conv.hpp"
+#include "mssplace/layers/sparse_gem.hpp"

@@ -8,16 +8,23 @@ using namespace mssplace;
 using namespace mssplace::eval;
 
 namespace {
-// Gaussian clusters: the structure HNSW is meant for (and harder than uniform noise for exact ties).
+// Gaussian clusters in a random 8-D subspace of R^d: low intrinsic dimension, like real
+// descriptors (isotropic 64-D noise has no usable neighbourhood structure for any index).
 Tensor<float> clustered(index_t n, index_t d, index_t clusters, std::uint64_t seed) {
+  constexpr index_t latent = 8;
+  Rng basis_rng(99);  // the same subspace for database and queries
+  std::vector<float> basis(static_cast<std::size_t>(latent * d));
+  for (auto& b : basis) b = static_cast<float>(basis_rng.normal(0, 1));
+  std::vector<float> centres(static_cast<std::size_t>(clusters * latent));
+  for (auto& c : centres) c = static_cast<float>(basis_rng.normal(0, 3));
   Rng rng(seed);
-  std::vector<float> centres(static_cast<std::size_t>(clusters * d));
-  for (auto& c : centres) c = static_cast<float>(rng.normal(0, 1));
-  auto t = Tensor<float>::empty({n, d});
+  auto t = Tensor<float>::zeros({n, d});
   for (index_t i = 0; i < n; ++i) {
     const index_t c = static_cast<index_t>(rng.below(static_cast<std::uint64_t>(clusters)));
-    for (index_t j = 0; j < d; ++j)
-      t[i * d + j] = centres[static_cast<std::size_t>(c * d + j)] + static_cast<float>(rng.normal(0, 0.3));
+    for (index_t l = 0; l < latent; ++l) {
+      const float z = centres[static_cast<std::size_t>(c * latent + l)] + static_cast<float>(rng.normal(0, 1));
+      for (index_t j = 0; j < d; ++j) t[i * d + j] += z * basis[static_cast<std::size_t>(l * d + j)];
+    }
   }
   return t;
 }

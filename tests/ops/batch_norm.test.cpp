@@ -22,7 +22,7 @@ void check_close_bn(const Tensor<float>& a, const Tensor<float>& b, const std::s
 TEST_SUITE("ops") {
   TEST_CASE("batch_norm gradients (finite differences, double)") {
     for (Mode mode : {Mode::train, Mode::eval}) {
-      for (const Shape& s : {Shape{3, 4, 3, 5}, Shape{5, 3}, Shape{2, 2, 1, 1}, Shape{1, 3, 2, 3}}) {
+      for (const Shape& s : {Shape{3, 4, 3, 5}, Shape{5, 3}, Shape{3, 2, 1, 1}, Shape{1, 3, 2, 3}}) {
         CAPTURE(s.str());
         CAPTURE(mode == Mode::train);
         const index_t C = s[1];

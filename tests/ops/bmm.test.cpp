@@ -36,6 +36,7 @@ TEST_SUITE("ops") {
     // a batch big enough for the parallel split
     GradcheckOptions o;
     o.max_elems = 200;
+    o.eps = 1e-4;  // bmm is linear in each operand: central differences are exact, a larger step cuts roundoff
     testing::expect_gradcheck([](const V& v) { return ops::bmm(v[0], v[1]); },
                               {testing::random_tensor({16, 32, 24}, 3), testing::random_tensor({16, 24, 20}, 4)}, o);
     // a value used as both operands (attention's Q K^T with Q = K)

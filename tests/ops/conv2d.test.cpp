@@ -54,6 +54,17 @@ TEST_SUITE("ops") {
     }
   }
 
+  TEST_CASE("conv2d gradients with one im2col block per output row") {
+    ops::detail::conv_block_floats() = 1;
+    std::vector<Tensor<double>> in = {testing::random_tensor({2, 2, 7, 6}, 14), testing::random_tensor({3, 2, 3, 3}, 15),
+                                      testing::random_tensor({3}, 16)};
+    auto r = gradcheck(
+        [&](Context<double>&, const std::vector<Var<double>>& v) { return ops::conv2d(v[0], v[1], &v[2], {2, 1}); },
+        in);
+    ops::detail::conv_block_floats() = index_t{1} << 20;
+    CHECK_MESSAGE(r.ok, r.report);
+  }
+
   TEST_CASE("conv2d output size follows PyTorch's floor rule") {
     Context<float> ctx;
     auto x = ctx.input(Tensor<float>({1, 3, 17, 15}));
@@ -75,8 +86,10 @@ TEST_SUITE("ops") {
       const std::string sname(name);
       const int stride = sname.find("s2") != std::string::npos ? 2 : 1;
       const int pad = k == 7 ? 3 : (sname.find("p1") != std::string::npos ? 1 : 0);
-      for (int per : {1, 0}) {  // batch split across threads, and whole-pool GEMMs
+      // batch split across threads / whole-pool GEMMs; one im2col block / a block per output row
+      for (auto [per, block] : {std::pair{1, index_t{1} << 20}, std::pair{0, index_t{1} << 20}, std::pair{1, index_t{1}}}) {
         ops::detail::conv_items_per_thread() = per;
+        ops::detail::conv_block_floats() = block;
         Context<float> ctx(Mode::train);
         auto x = ctx.input(gf.get<float>(p + "x"), true);
         auto w = ctx.input(wt, true);
@@ -90,6 +103,7 @@ TEST_SUITE("ops") {
         if (has_bias) check_close(b.grad(), gf.get<float>(p + "db"), p + "db");
       }
       ops::detail::conv_items_per_thread() = 1;
+      ops::detail::conv_block_floats() = index_t{1} << 20;
     }
   }
 

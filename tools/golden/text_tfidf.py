@@ -3,8 +3,11 @@
 
 Writes two corpora (UTF-8 text, one description per line) into tests/golden/text/
 and tests/golden/text_tfidf.safetensors with scikit-learn's results:
-  * cov_*  : 48 training descriptions (n_features <= n_samples: covariance route), K = 6
-  * gram_* : the first 9 training descriptions (n_samples < n_features: Gram route), K = 4
+  * cov_*  : 150 training descriptions (n_features <= n_samples: covariance route), K = 6
+  * gram_* : the first 30 training descriptions (n_samples < n_features: Gram route), K = 5
+The generator checks that the singular values are well separated and that the
+largest |U| entry of every component is unique (svd_flip's sign rule is
+ill-posed on ties), so the golden values are stable.
 The corpora cover punctuation, digits, repeated words, accents (composed and
 decomposed), underscores, capital sigma, dotted capital I, CJK, empty lines and
 one invalid UTF-8 byte sequence (decoded with errors="replace", like mssplace's
@@ -34,8 +37,8 @@ SPECIAL = [
     "Cafe\u0301 with a decomposed accent, and ÉCOLE / École / école.",
     "snake_case_words and __dunder__ mixed with e-mail foo@bar.com 2024-05-01",
     "ΟΔΟΣ ΣΙΓΜΑ Σ: greek capital sigma ΣΑΣ, and İstanbul İ.",
-    "東京 タワー 中文 words 12 34 5 x y",
-    "a b c d e f single letters are dropped I o u",
+    "東京 タワー 中文 words 12 34 5 x y near a road",
+    "a b c d e f single letters are dropped I o u; tree tree car",
     "invalid \xff\xfe bytes between words and \xc3( broken \xe2\x82 sequences",
     "   leading and trailing spaces   ",
     "road road road road road junction",
@@ -54,7 +57,7 @@ def make_corpus(rng, n, extra_words):
         k = rng.randint(4, 14)
         words = [rng.choice(WORDS + extra_words) for _ in range(k)]
         if rng.random() < 0.3:
-            words.insert(rng.randrange(len(words) + 1), str(rng.randint(0, 120)))
+            words.insert(rng.randrange(len(words) + 1), str(rng.randint(0, 12)))
         if rng.random() < 0.3:
             words[0] = words[0].capitalize()
         sep = rng.choice([" ", ", ", " ", "; "])
@@ -82,7 +85,7 @@ def read_lines(path):
 
 def main():
     rng = random.Random(1234)
-    train = SPECIAL + make_corpus(rng, 48 - len(SPECIAL), ["café", "naïve"])
+    train = SPECIAL + make_corpus(rng, 150 - len(SPECIAL), ["café", "naïve"])
     test = ["", "unseen vocabulary xyzzy plugh", "RED car, red CAR; road ROAD", "Café ÉCOLE Σ ΣΑΣ",
             "trees " * 5, "bridge over the river near the church", "!!!", "1 22 333"]
     os.makedirs(os.path.join(ROOT, "text"), exist_ok=True)
@@ -101,10 +104,10 @@ def main():
     write_lines(test_path, test)
     train_docs = read_lines(train_path)
     test_docs = read_lines(test_path)
-    assert len(train_docs) == 48 and len(test_docs) == len(test)
+    assert len(train_docs) == 150 and len(test_docs) == len(test)
 
     out = {}
-    for tag, docs, k in (("cov", train_docs, 6), ("gram", train_docs[:9], 4)):
+    for tag, docs, k in (("cov", train_docs, 6), ("gram", train_docs[:30], 5)):
         vec = TfidfVectorizer()
         x = vec.fit_transform(docs).toarray()
         pca = PCA(n_components=k, svd_solver="full")
@@ -123,6 +126,14 @@ def main():
         out[f"{tag}_train_embeddings"] = y
         out[f"{tag}_test_embeddings"] = y2
         sv = pca.singular_values_
+        if tag == "cov":
+            assert len(vocab) <= len(docs), (len(vocab), len(docs))
+        else:
+            assert len(vocab) > len(docs)
+        assert np.min(np.diff(-sv) / sv[:-1]) > 1e-3
+        u = np.abs(y) / sv  # |U| columns
+        top2 = np.sort(u, axis=0)[-2:]
+        assert np.all(top2[1] - top2[0] > 1e-6), top2
         print(tag, "docs", len(docs), "vocab", len(vocab), "K", k, "singular values", np.round(sv, 4),
               "min rel gap", np.min(np.diff(-sv) / sv[:-1]) if k > 1 else None)
     st.save(os.path.join(ROOT, "text_tfidf.safetensors"), out,

@@ -65,10 +65,14 @@ struct Parallel {
   using output_type = typename Fz::output_type;
   static constexpr std::size_t size = sizeof...(Bs);
 
-  explicit Parallel(Rng& rng) : branches{make_layer<Bs>(rng, options_of_t<Bs>{})...}, fusion(make_layer<Fz>(rng, {})) {}
-  /// Fusion options first, then one Options per branch.
-  Parallel(Rng& rng, const options_of_t<Fz>& fusion_opt, options_of_t<Bs>... opts)
-      : branches{make_layer<Bs>(rng, opts)...}, fusion(make_layer<Fz>(rng, fusion_opt)) {}
+  struct Options {
+    std::tuple<options_of_t<Bs>...> branches{};
+    options_of_t<Fz> fusion{};
+  };
+
+  /// Builds the branches in order, then the fusion: Parallel<..>(rng, {.branches = {{..}, {..}}}).
+  explicit Parallel(Rng& rng, const Options& o = {})
+      : Parallel(rng, o, std::index_sequence_for<Bs...>{}) {}
 
   output_type forward(Context<scalar_type>& ctx, const input_type& x) {
     std::vector<typename B0::output_type> outs;
@@ -92,6 +96,9 @@ struct Parallel {
   Fz fusion;
 
  private:
+  template <std::size_t... Is>
+  Parallel(Rng& rng, const Options& o, std::index_sequence<Is...>)
+      : branches{make_layer<Bs>(rng, std::get<Is>(o.branches))...}, fusion(make_layer<Fz>(rng, o.fusion)) {}
   template <class V, std::size_t... Is>
   void visit_impl(V& v, std::index_sequence<Is...>) {
     (visit_child(v, detail::child_name<Is, Bs>(), std::get<Is>(branches)), ...);

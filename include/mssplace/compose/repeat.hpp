@@ -34,6 +34,7 @@ struct Repeat : detail::channel_info<in_channels_of<Block>(), out_channels_of<Bl
   using input_type = typename Block::input_type;
   using output_type = typename Block::output_type;
   using value_type = Block;
+  using Options = options_of_t<Block>;  ///< shared by every copy
 
   explicit Repeat(Rng& rng, const options_of_t<Block>& o = {}) : blocks(make(rng, o, std::make_index_sequence<N>{})) {}
 

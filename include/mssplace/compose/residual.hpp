@@ -59,13 +59,16 @@ struct Residual : detail::channel_info<in_channels_of<Main>(), (out_channels_of<
   using input_type = typename Main::input_type;
   using output_type = typename Post::output_type;
 
-  explicit Residual(Rng& rng)
-      : main(make_layer<Main>(rng, {})), shortcut(make_layer<Shortcut>(rng, {})), post(make_layer<Post>(rng, {})) {}
-  Residual(Rng& rng, const options_of_t<Main>& main_opt, const options_of_t<Shortcut>& shortcut_opt = {},
-           const options_of_t<Post>& post_opt = {})
-      : main(make_layer<Main>(rng, main_opt)),
-        shortcut(make_layer<Shortcut>(rng, shortcut_opt)),
-        post(make_layer<Post>(rng, post_opt)) {}
+  struct Options {
+    options_of_t<Main> main{};
+    options_of_t<Shortcut> shortcut{};
+    options_of_t<Post> post{};
+  };
+
+  /// Builds main, shortcut and post in that order: Residual<..>(rng, {.main = {..}, .shortcut = {..}}).
+  explicit Residual(Rng& rng, const Options& o = {})
+      : main(make_layer<Main>(rng, o.main)), shortcut(make_layer<Shortcut>(rng, o.shortcut)),
+        post(make_layer<Post>(rng, o.post)) {}
 
   output_type forward(Context<scalar_type>& ctx, const input_type& x) {
     auto y = main.forward(ctx, x);

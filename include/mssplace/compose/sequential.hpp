@@ -127,11 +127,19 @@ struct Sequential
   using input_type = typename detail::layer_types<detail::first_t<Ls...>>::input_type;
   using output_type = typename detail::layer_types<detail::last_t<Ls...>>::output_type;
   static constexpr std::size_t size = sizeof...(Ls);
+  /// Options of the whole chain when it is nested in another combinator: a std::tuple of the
+  /// layers' Options (or the single layer's Options for a one-layer chain).
+  using Options = std::conditional_t<sizeof...(Ls) == 1, options_of_t<detail::first_t<Ls...>>,
+                                     std::tuple<options_of_t<Ls>...>>;
 
   /// Every layer built with its default Options, drawing its initial weights from rng in order.
   explicit Sequential(Rng& rng) : layers{make_layer<Ls>(rng, options_of_t<Ls>{})...} {}
   /// One Options per layer, in order: Sequential<Conv2d<3, 8>, ReLU<>>(rng, {.kernel = 1}, {}).
   Sequential(Rng& rng, options_of_t<Ls>... opts) : layers{make_layer<Ls>(rng, opts)...} {}
+  /// The same from a tuple of Options (what Residual / Parallel / Repeat pass down).
+  Sequential(Rng& rng, const Options& opts)
+    requires(sizeof...(Ls) > 1)
+      : Sequential(rng, opts, std::index_sequence_for<Ls...>{}) {}
 
   output_type forward(Context<scalar_type>& ctx, const input_type& x) {
     return forward_impl(ctx, x, std::index_sequence_for<Ls...>{});
@@ -154,6 +162,9 @@ struct Sequential
   std::tuple<Ls...> layers;
 
  private:
+  template <std::size_t... Is>
+  Sequential(Rng& rng, const Options& opts, std::index_sequence<Is...>)
+      : layers{make_layer<Ls>(rng, std::get<Is>(opts))...} {}
   template <std::size_t... Is>
   output_type forward_impl(Context<scalar_type>& ctx, const input_type& x, std::index_sequence<Is...>) {
     return (detail::Carry<Context<scalar_type>, input_type>{ctx, x} >> ... >> std::get<Is>(layers)).value;

@@ -22,6 +22,7 @@
 #include "mssplace/core/error.hpp"
 #include "mssplace/core/parallel.hpp"
 #include "mssplace/core/tensor.hpp"
+#include "mssplace/ops/gemm.hpp"
 
 namespace mssplace::eval {
 
@@ -38,7 +39,7 @@ struct KnnResult {
 
 /// Blocking of the exact search (defaults tuned on the 2-core Zen 4 machine, 512-D).
 struct KnnOptions {
-  index_t query_block = 96;   ///< query rows per GEMM block (one task)
+  index_t query_block = 384;  ///< query rows per GEMM block (one task; lowered so every thread gets one)
   index_t db_block = 2048;    ///< database rows per GEMM block
 };
 
@@ -120,7 +121,9 @@ KnnResult knn_exact(DescriptorView<T> db, DescriptorView<T> queries, index_t k, 
   parallel_for(0, nd, [&](index_t i) { dn[i] = D.row(i).squaredNorm(); }, 4096);
   parallel_for(0, nq, [&](index_t i) { qn[i] = Q.row(i).squaredNorm(); }, 4096);
 
-  const index_t qb = opt.query_block, dbb = std::min(opt.db_block, nd);
+  const index_t nthreads = in_parallel() ? 1 : num_threads();
+  const index_t qb = std::max<index_t>(1, std::min(opt.query_block, std::max<index_t>(16, (nq + nthreads - 1) / nthreads)));
+  const index_t dbb = std::min(opt.db_block, nd);
   const index_t nblocks = (nq + qb - 1) / qb;
   // Work in T precision; a per-query scratch top-k (T), copied to float at the end.
   std::vector<T> best_d(static_cast<std::size_t>(nq * kk));
@@ -133,8 +136,9 @@ KnnResult knn_exact(DescriptorView<T> db, DescriptorView<T> queries, index_t k, 
       tops.push_back({best_d.data() + q * kk, res.indices.data() + q * kk, kk});
     for (index_t d0 = 0; d0 < nd; d0 += dbb) {
       const index_t n = std::min(dbb, nd - d0);
-      auto g = G.leftCols(n);
-      g.noalias() = Q.middleRows(q0, m) * D.middleRows(d0, n).transpose();
+      // G[:, :n] = Q[q0:q1] * D[d0:d0+n]^T (OpenBLAS or Eigen; single-threaded inside the pool)
+      ops::detail::gemm(false, true, m, n, dim, T(1), queries.row(q0), dim, db.row(d0), dim, T(0), G.data(),
+                        static_cast<index_t>(G.cols()));
       for (index_t r = 0; r < m; ++r) {
         auto& top = tops[static_cast<std::size_t>(r)];
         const T base = qn[q0 + r];

@@ -92,6 +92,83 @@ inline double geo_distance(const Place& a, const Place& b) {
   return std::hypot(a.northing - b.northing, a.easting - b.easting);
 }
 
+namespace detail {
+/// Per-pair details and recalls of queries Q (rows) against database D, from the knn rows [offset, offset + |Q|).
+inline void fill_pair(PairResult& p, const std::vector<Place>& places, const std::vector<index_t>& Q,
+                      const std::vector<index_t>& D, const KnnResult& knn, index_t offset, index_t T, index_t K,
+                      int max_n, double radius) {
+  const index_t nq = static_cast<index_t>(Q.size()), nd = static_cast<index_t>(D.size());
+  p.num_queries = nq;
+  p.num_database = nd;
+  p.threshold = T;
+  p.k = K;
+  p.query_rows = Q;
+  p.recall_at_n.assign(static_cast<std::size_t>(max_n), 0.0);
+  const std::size_t cells = static_cast<std::size_t>(nq * K);
+  p.retrieved.resize(cells);
+  p.descriptor_distances.resize(cells);
+  p.geo_distances.resize(cells);
+  p.matches.resize(cells);
+  p.matchable.assign(static_cast<std::size_t>(nq), 0);
+  p.first_match.assign(static_cast<std::size_t>(nq), -1);
+  const double r2 = radius * radius;
+  for (index_t a = 0; a < nq; ++a) {
+    const Place& q = places[static_cast<std::size_t>(Q[static_cast<std::size_t>(a)])];
+    bool any = false;
+    for (index_t r : D) {
+      const Place& d = places[static_cast<std::size_t>(r)];
+      const double dn = q.northing - d.northing, de = q.easting - d.easting;
+      // squared-distance prefilter; the decision itself uses the same hypot as geo_distances
+      if (dn * dn + de * de <= r2 * (1 + 1e-12) && geo_distance(q, d) <= radius) {
+        any = true;
+        break;
+      }
+    }
+    p.matchable[static_cast<std::size_t>(a)] = any;
+    for (index_t r = 0; r < K; ++r) {
+      const std::size_t c = static_cast<std::size_t>(a * K + r);
+      const index_t local = knn.index(offset + a, r);
+      if (local < 0 || local >= nd) {  // an approximate search may return fewer
+        p.retrieved[c] = -1;
+        p.descriptor_distances[c] = std::numeric_limits<float>::infinity();
+        p.geo_distances[c] = std::numeric_limits<double>::infinity();
+        p.matches[c] = 0;
+        continue;
+      }
+      const index_t row = D[static_cast<std::size_t>(local)];
+      p.retrieved[c] = row;
+      p.descriptor_distances[c] = knn.distance(offset + a, r);
+      p.geo_distances[c] = geo_distance(q, places[static_cast<std::size_t>(row)]);
+      p.matches[c] = p.geo_distances[c] <= radius;
+      if (p.matches[c] && p.first_match[static_cast<std::size_t>(a)] < 0)
+        p.first_match[static_cast<std::size_t>(a)] = static_cast<int>(r);
+    }
+  }
+  // Recall over Q* (a retrieved match implies matchable).
+  std::vector<index_t> hits(static_cast<std::size_t>(K) + 1, 0);  // hits[r]: first match at rank r
+  double err = 0;
+  for (index_t a = 0; a < nq; ++a) {
+    if (!p.matchable[static_cast<std::size_t>(a)]) continue;
+    ++p.num_matchable;
+    const int f = p.first_match[static_cast<std::size_t>(a)];
+    if (f >= 0) ++hits[static_cast<std::size_t>(f)];
+    err += p.geo_distances[static_cast<std::size_t>(a * K)];
+  }
+  p.empty = p.num_matchable == 0;
+  if (p.empty) return;
+  const double denom = static_cast<double>(p.num_matchable);
+  index_t cum = 0;
+  for (int nn = 1; nn <= max_n; ++nn) {
+    if (nn <= K) cum += hits[static_cast<std::size_t>(nn - 1)];
+    p.recall_at_n[static_cast<std::size_t>(nn - 1)] = static_cast<double>(cum) / denom;
+  }
+  index_t cum_t = 0;
+  for (index_t r = 0; r < std::min(T, K); ++r) cum_t += hits[static_cast<std::size_t>(r)];
+  p.recall_at_1_percent = static_cast<double>(cum_t) / denom;
+  p.mean_top1_error = err / denom;
+}
+}  // namespace detail
+
 /// Runs the protocol on precomputed descriptors (row r of `descriptors` belongs to places[r]).
 inline EvalResult evaluate(const std::vector<Place>& places, DescriptorView<float> descriptors,
                            const EvalOptions& opt = {}) {
@@ -165,77 +242,19 @@ inline EvalResult evaluate(const std::vector<Place>& places, DescriptorView<floa
                      "evaluate: the search returned ", knn.num_queries, " x ", knn.k, " neighbours, expected ",
                      all_q.size(), " x ", K);
     }
-    index_t offset = 0;  // position of track i's first query in all_q
-    for (int i = 0; i < nt; ++i) {
-      if (i == j) continue;
-      PairResult& p = res.pairs[static_cast<std::size_t>(pair_of[static_cast<std::size_t>(i * nt + j)])];
-      const auto& Q = q_rows[static_cast<std::size_t>(i)];
-      const index_t nq = static_cast<index_t>(Q.size());
-      p.num_queries = nq;
-      p.num_database = nd;
-      p.threshold = T;
-      p.k = K;
-      p.query_rows = Q;
-      p.recall_at_n.assign(static_cast<std::size_t>(max_n), 0.0);
-      const std::size_t cells = static_cast<std::size_t>(nq * K);
-      p.retrieved.resize(cells);
-      p.descriptor_distances.resize(cells);
-      p.geo_distances.resize(cells);
-      p.matches.resize(cells);
-      p.matchable.assign(static_cast<std::size_t>(nq), 0);
-      p.first_match.assign(static_cast<std::size_t>(nq), -1);
-      parallel_for(0, nq, [&](index_t a) {
-        const Place& q = places[static_cast<std::size_t>(Q[static_cast<std::size_t>(a)])];
-        bool any = false;
-        for (index_t r : D)
-          if (geo_distance(q, places[static_cast<std::size_t>(r)]) <= opt.radius) {
-            any = true;
-            break;
-          }
-        p.matchable[static_cast<std::size_t>(a)] = any;
-        for (index_t r = 0; r < K; ++r) {
-          const std::size_t c = static_cast<std::size_t>(a * K + r);
-          const index_t local = knn.index(offset + a, r);
-          if (local < 0 || local >= nd) {  // an approximate search may return fewer
-            p.retrieved[c] = -1;
-            p.descriptor_distances[c] = std::numeric_limits<float>::infinity();
-            p.geo_distances[c] = std::numeric_limits<double>::infinity();
-            p.matches[c] = 0;
-            continue;
-          }
-          const index_t row = D[static_cast<std::size_t>(local)];
-          p.retrieved[c] = row;
-          p.descriptor_distances[c] = knn.distance(offset + a, r);
-          p.geo_distances[c] = geo_distance(q, places[static_cast<std::size_t>(row)]);
-          p.matches[c] = p.geo_distances[c] <= opt.radius;
-          if (p.matches[c] && p.first_match[static_cast<std::size_t>(a)] < 0)
-            p.first_match[static_cast<std::size_t>(a)] = static_cast<int>(r);
-        }
-      }, 64);
-      offset += nq;
-      // Recall over Q* (a retrieved match implies matchable).
-      std::vector<index_t> hits(static_cast<std::size_t>(K) + 1, 0);  // hits[r]: first match at rank r
-      double err = 0;
-      for (index_t a = 0; a < nq; ++a) {
-        if (!p.matchable[static_cast<std::size_t>(a)]) continue;
-        ++p.num_matchable;
-        const int f = p.first_match[static_cast<std::size_t>(a)];
-        if (f >= 0) ++hits[static_cast<std::size_t>(f)];
-        err += p.geo_distances[static_cast<std::size_t>(a * K)];
-      }
-      p.empty = p.num_matchable == 0;
-      if (p.empty) continue;
-      const double denom = static_cast<double>(p.num_matchable);
-      index_t cum = 0;
-      for (int nn = 1; nn <= max_n; ++nn) {
-        if (nn <= K) cum += hits[static_cast<std::size_t>(nn - 1)];
-        p.recall_at_n[static_cast<std::size_t>(nn - 1)] = static_cast<double>(cum) / denom;
-      }
-      index_t cum_t = 0;
-      for (index_t r = 0; r < std::min(T, K); ++r) cum_t += hits[static_cast<std::size_t>(r)];
-      p.recall_at_1_percent = static_cast<double>(cum_t) / denom;
-      p.mean_top1_error = err / denom;
+    // Query offsets of each track inside all_q, then one task per query track.
+    std::vector<index_t> offsets(static_cast<std::size_t>(nt), 0);
+    for (int i = 0, off = 0; i < nt; ++i) {
+      offsets[static_cast<std::size_t>(i)] = off;
+      if (i != j) off += static_cast<int>(q_rows[static_cast<std::size_t>(i)].size());
     }
+    parallel_for(0, nt, [&](index_t ii) {
+      const int i = static_cast<int>(ii);
+      if (i == j) return;
+      PairResult& p = res.pairs[static_cast<std::size_t>(pair_of[static_cast<std::size_t>(i * nt + j)])];
+      detail::fill_pair(p, places, q_rows[static_cast<std::size_t>(i)], D, knn, offsets[static_cast<std::size_t>(i)], T, K,
+                max_n, opt.radius);
+    });
   }
 
   // Unweighted mean over non-empty pairs.

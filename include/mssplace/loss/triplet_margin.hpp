@@ -6,6 +6,8 @@
 // Distances are recomputed with gradient by the Distance policy. At a tie
 // d(a,n) == d(p,n) the gradient is split equally (torch.min's rule).
 #include <algorithm>
+#include <cmath>
+#include <limits>
 #include <vector>
 
 #include "mssplace/loss/distance.hpp"
@@ -72,6 +74,7 @@ struct TripletMarginLoss {
     std::vector<signed char> which(k);  // 0: an, 1: pn, 2: tie
     double total = 0, sum_ap = 0, sum_neg = 0;
     index_t active = 0;
+    bool finite = true;  // a NaN/Inf distance makes the loss NaN (never a silent 0)
     std::vector<unsigned char> is_active(k, 0);
     for (std::size_t q = 0; q < k; ++q) {
       const T ap = dv[static_cast<index_t>(q)], an = dv[static_cast<index_t>(k + q)],
@@ -83,6 +86,7 @@ struct TripletMarginLoss {
         else if (pn == an) which[q] = 2;
       }
       const double l = double(ap) - double(neg) + opt.margin;
+      finite = finite && std::isfinite(l);
       sum_ap += double(ap);
       sum_neg += double(neg);
       if (l > 0) {
@@ -95,7 +99,7 @@ struct TripletMarginLoss {
     r.stats.non_zero_rate = double(active) / double(k);
     r.stats.mean_pos_dist = sum_ap / double(k);
     r.stats.mean_neg_dist = sum_neg / double(k);
-    const double value = active ? total / double(active) : 0.0;
+    const double value = !finite ? std::numeric_limits<double>::quiet_NaN() : active ? total / double(active) : 0.0;
     r.stats.loss = value;
     r.loss = ctx.record("triplet_margin", Tensor<T>::full(Shape{}, T(value)), {d},
                         [d, which, is_active, active, k](Context<T>& c, const Tensor<T>& g) {

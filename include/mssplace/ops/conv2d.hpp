@@ -34,19 +34,20 @@ struct ConvGeom {
   bool pointwise() const { return kh == 1 && kw == 1 && stride == 1 && pad == 0; }
 };
 
-/// col[K, P] from one image x[Cin, H, W]; out-of-image taps are 0.
+/// col[K, (oy1-oy0)*Wo] from one image x[Cin, H, W] for output rows [oy0, oy1);
+/// out-of-image taps are 0.
 template <class T>
-void im2col(const T* x, const ConvGeom& g, T* col) {
-  const index_t H = g.H, W = g.W, Ho = g.Ho, Wo = g.Wo, s = g.stride, p = g.pad;
+void im2col(const T* x, const ConvGeom& g, index_t oy0, index_t oy1, T* col) {
+  const index_t H = g.H, W = g.W, Wo = g.Wo, s = g.stride, p = g.pad, Pb = (oy1 - oy0) * Wo;
   for (index_t c = 0; c < g.Cin; ++c) {
     const T* xc = x + c * H * W;
     for (index_t i = 0; i < g.kh; ++i) {
       for (index_t j = 0; j < g.kw; ++j) {
-        T* row = col + ((c * g.kh + i) * g.kw + j) * Ho * Wo;
+        T* row = col + ((c * g.kh + i) * g.kw + j) * Pb - oy0 * Wo;
         // valid ox: 0 <= ox*s - p + j < W
         const index_t ox0 = std::min(Wo, std::max<index_t>(0, (p - j + s - 1) / s));
         const index_t ox1 = std::max(ox0, std::min(Wo, (W + p - j + s - 1) / s));
-        for (index_t oy = 0; oy < Ho; ++oy) {
+        for (index_t oy = oy0; oy < oy1; ++oy) {
           T* r = row + oy * Wo;
           const index_t iy = oy * s - p + i;
           if (iy < 0 || iy >= H) {
@@ -67,18 +68,18 @@ void im2col(const T* x, const ConvGeom& g, T* col) {
   }
 }
 
-/// dx[Cin, H, W] += the transpose of im2col applied to dcol[K, P].
+/// dx[Cin, H, W] += the transpose of im2col (output rows [oy0, oy1)) applied to dcol.
 template <class T>
-void col2im_add(const T* col, const ConvGeom& g, T* dx) {
-  const index_t H = g.H, W = g.W, Ho = g.Ho, Wo = g.Wo, s = g.stride, p = g.pad;
+void col2im_add(const T* col, const ConvGeom& g, index_t oy0, index_t oy1, T* dx) {
+  const index_t H = g.H, W = g.W, Wo = g.Wo, s = g.stride, p = g.pad, Pb = (oy1 - oy0) * Wo;
   for (index_t c = 0; c < g.Cin; ++c) {
     T* xc = dx + c * H * W;
     for (index_t i = 0; i < g.kh; ++i) {
       for (index_t j = 0; j < g.kw; ++j) {
-        const T* row = col + ((c * g.kh + i) * g.kw + j) * Ho * Wo;
+        const T* row = col + ((c * g.kh + i) * g.kw + j) * Pb - oy0 * Wo;
         const index_t ox0 = std::min(Wo, std::max<index_t>(0, (p - j + s - 1) / s));
         const index_t ox1 = std::max(ox0, std::min(Wo, (W + p - j + s - 1) / s));
-        for (index_t oy = 0; oy < Ho; ++oy) {
+        for (index_t oy = oy0; oy < oy1; ++oy) {
           const index_t iy = oy * s - p + i;
           if (iy < 0 || iy >= H) continue;
           const T* r = row + oy * Wo;
@@ -92,6 +93,18 @@ void col2im_add(const T* col, const ConvGeom& g, T* dx) {
       }
     }
   }
+}
+
+/// Output rows per im2col block: the column buffer [K, rows*Wo] is kept near
+/// 4 MiB (cache-resident between im2col and the GEMM's packing) while each
+/// GEMM stays wide enough that packing W is amortised.
+inline index_t& conv_block_floats() {  // tunable (tests force many small blocks)
+  static index_t v = index_t{1} << 20;
+  return v;
+}
+inline index_t conv_block_rows(const ConvGeom& g) {
+  const index_t target = conv_block_floats() / std::max<index_t>(1, g.K() * g.Wo);
+  return std::clamp<index_t>(target, 1, g.Ho);
 }
 
 /// Batch items are split across threads (single-threaded GEMMs) when there are
@@ -144,17 +157,21 @@ Var<T> conv2d(const Var<T>& x, const Var<T>& w, const std::type_identity_t<Var<T
   const index_t K = g.K(), P = g.P(), in_item = g.Cin * g.H * g.W, out_item = g.Cout * P;
   const T* bp = bias ? bias->value().data() : nullptr;
   T* yp = out.data();
+  const index_t rb = detail::conv_block_rows(g);
   detail::for_batch_items(g.N, [&](int, index_t lo, index_t hi) {
-    Tensor<T> col = g.pointwise() ? Tensor<T>() : Tensor<T>::empty(Shape{K, P});
+    Tensor<T> col = g.pointwise() ? Tensor<T>() : Tensor<T>::empty(Shape{K, rb * g.Wo});
     for (index_t n = lo; n < hi; ++n) {
       const T* xn = xv.data() + n * in_item;
-      const T* cn = xn;
-      if (!g.pointwise()) {
-        detail::im2col(xn, g, col.data());
-        cn = col.data();
-      }
       T* yn = yp + n * out_item;
-      detail::gemm<T>(false, false, g.Cout, P, K, T(1), wv.data(), K, cn, P, T(0), yn, P);
+      if (g.pointwise()) {
+        detail::gemm<T>(false, false, g.Cout, P, K, T(1), wv.data(), K, xn, P, T(0), yn, P);
+      } else {
+        for (index_t oy0 = 0; oy0 < g.Ho; oy0 += rb) {
+          const index_t oy1 = std::min(g.Ho, oy0 + rb), Pb = (oy1 - oy0) * g.Wo;
+          detail::im2col(xn, g, oy0, oy1, col.data());
+          detail::gemm<T>(false, false, g.Cout, Pb, K, T(1), wv.data(), K, col.data(), Pb, T(0), yn + oy0 * g.Wo, P);
+        }
+      }
       if (bp)
         for (index_t co = 0; co < g.Cout; ++co) {
           T* r = yn + co * P;
@@ -187,28 +204,30 @@ Var<T> conv2d(const Var<T>& x, const Var<T>& w, const std::type_identity_t<Var<T
           dw = dw_part[static_cast<std::size_t>(tid)].data();
         }
       }
+      const index_t rb = detail::conv_block_rows(g);
       if (!g.pointwise()) {
-        if (gw) col = Tensor<T>::empty(Shape{K, P});
-        if (gx) dcol = Tensor<T>::empty(Shape{K, P});
+        if (gw) col = Tensor<T>::empty(Shape{K, rb * g.Wo});
+        if (gx) dcol = Tensor<T>::empty(Shape{K, rb * g.Wo});
       }
       for (index_t n = lo; n < hi; ++n) {
         const T* gyn = gy.data() + n * out_item;
         const T* xn = xv.data() + n * in_item;
-        if (gw) {
-          const T* cn = xn;
-          if (!g.pointwise()) {
-            detail::im2col(xn, g, col.data());
-            cn = col.data();
-          }
-          detail::gemm<T>(false, true, g.Cout, K, P, T(1), gyn, P, cn, P, T(1), dw, K);
+        T* gxn = gx ? gx->data() + n * in_item : nullptr;
+        if (g.pointwise()) {
+          if (gw) detail::gemm<T>(false, true, g.Cout, K, P, T(1), gyn, P, xn, P, T(1), dw, K);
+          if (gx) detail::gemm<T>(true, false, K, P, g.Cout, T(1), wv.data(), K, gyn, P, T(1), gxn, P);
+          continue;
         }
-        if (gx) {
-          T* gxn = gx->data() + n * in_item;
-          if (g.pointwise()) {
-            detail::gemm<T>(true, false, K, P, g.Cout, T(1), wv.data(), K, gyn, P, T(1), gxn, P);
-          } else {
-            detail::gemm<T>(true, false, K, P, g.Cout, T(1), wv.data(), K, gyn, P, T(0), dcol.data(), P);
-            detail::col2im_add(dcol.data(), g, gxn);
+        for (index_t oy0 = 0; oy0 < g.Ho; oy0 += rb) {
+          const index_t oy1 = std::min(g.Ho, oy0 + rb), Pb = (oy1 - oy0) * g.Wo;
+          const T* gyb = gyn + oy0 * g.Wo;  // G_n[:, block], leading dimension P
+          if (gw) {
+            detail::im2col(xn, g, oy0, oy1, col.data());
+            detail::gemm<T>(false, true, g.Cout, K, Pb, T(1), gyb, P, col.data(), Pb, T(1), dw, K);
+          }
+          if (gx) {
+            detail::gemm<T>(true, false, K, Pb, g.Cout, T(1), wv.data(), K, gyb, P, T(0), dcol.data(), Pb);
+            detail::col2im_add(dcol.data(), g, oy0, oy1, gxn);
           }
         }
       }

@@ -192,6 +192,11 @@ Var<T> transpose(const Var<T>& x, int d0, int d1) {
   int a = detail::wrap_dim("transpose", d0, s.rank());
   int b = detail::wrap_dim("transpose", d1, s.rank());
   if (a > b) std::swap(a, b);
+  auto& ctx = x.context();
+  if (a == b)  // identity (still a copy, like the a != b case)
+    return ctx.record("transpose", x.value().clone(), {x}, [x](Context<T>& c, const Tensor<T>& g) {
+      if (auto* gx = c.grad_sink(x)) gx->array() += g.array();
+    });
   Shape os = s;
   std::swap(os[a], os[b]);
   // x seen as [A, n0, B, n1, C]; out as [A, n1, B, n0, C].
@@ -199,7 +204,7 @@ Var<T> transpose(const Var<T>& x, int d0, int d1) {
   for (int i = 0; i < a; ++i) A *= s[i];
   for (int i = a + 1; i < b; ++i) B *= s[i];
   for (int i = b + 1; i < s.rank(); ++i) C *= s[i];
-  const index_t n0 = s.rank() ? s[a] : 1, n1 = s.rank() ? s[b] : 1;
+  const index_t n0 = s[a], n1 = s[b];
   // dir > 0: dst(out layout) = src(x layout); dir < 0: dst(x layout) += src(out layout).
   auto kernel = [A, B, C, n0, n1](const T* src, T* dst, bool accumulate) {
     parallel_for(0, A * n0, [&](index_t ai) {
@@ -217,7 +222,6 @@ Var<T> transpose(const Var<T>& x, int d0, int d1) {
   };
   Tensor<T> out = Tensor<T>::empty(os);
   kernel(x.value().data(), out.data(), false);
-  auto& ctx = x.context();
   return ctx.record("transpose", std::move(out), {x}, [x, kernel](Context<T>& c, const Tensor<T>& g) {
     if (auto* gx = c.grad_sink(x)) kernel(g.data(), gx->data(), true);
   });

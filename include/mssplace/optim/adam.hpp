@@ -46,7 +46,7 @@ class Adam {
     const double bc2_sqrt = std::sqrt(1.0 - std::pow(opt_.beta2, double(step_)));
     const T step_size = T(opt_.lr / bc1);
     const T b1 = T(opt_.beta1), b2 = T(opt_.beta2), wd = T(opt_.weight_decay), eps = T(opt_.eps);
-    const T inv_bc2 = T(1.0 / bc2_sqrt);
+    const T bc2s = T(bc2_sqrt);
     for (std::size_t i = 0; i < params_.size(); ++i) {
       Param<T>& p = *params_[i].param;
       if (!p.grad.defined()) continue;
@@ -59,7 +59,7 @@ class Adam {
         const T gj = wd != T(0) ? g[j] + wd * w[j] : g[j];
         m[j] = b1 * m[j] + (T(1) - b1) * gj;
         v[j] = b2 * v[j] + (T(1) - b2) * gj * gj;
-        w[j] -= step_size * m[j] / (std::sqrt(v[j]) * inv_bc2 + eps);
+        w[j] -= step_size * m[j] / (std::sqrt(v[j]) / bc2s + eps);
       }
     }
   }

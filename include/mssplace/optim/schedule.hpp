@@ -5,6 +5,7 @@
 // optimizer that has lr() / set_lr().
 #include <algorithm>
 #include <cmath>
+#include <utility>
 #include <vector>
 
 #include "mssplace/core/error.hpp"

@@ -32,11 +32,13 @@
 
 namespace mssplace::text {
 
+struct PcaOptions {
+  double max_dense_bytes = 8.0 * (1 << 30);  ///< cap on the m x m matrix (8 GiB)
+};
+
 class Pca {
  public:
-  struct Options {
-    double max_dense_bytes = 8.0 * (1 << 30);  ///< cap on the m x m matrix (8 GiB)
-  };
+  using Options = PcaOptions;
   using Matrix = RowMatrix<double>;
 
   Pca() = default;
@@ -121,8 +123,10 @@ class Pca {
         for (auto p = x.indptr[static_cast<std::size_t>(r)]; p < x.indptr[static_cast<std::size_t>(r + 1)]; ++p)
           xtu.row(x.indices[static_cast<std::size_t>(p)]) += x.values[static_cast<std::size_t>(p)] * u.row(r);
       xtu -= mean_ * u.colwise().sum();
-      for (index_t j = 0; j < k; ++j) components_.row(j) = lambda[j] > 0 ? (xtu.col(j) / std::sqrt(lambda[j])).transpose()
-                                                                          : Eigen::RowVectorXd::Zero(f);
+      for (index_t j = 0; j < k; ++j) {
+        if (lambda[j] > 0) components_.row(j) = (xtu.col(j) / std::sqrt(lambda[j])).transpose();
+        else components_.row(j).setZero();
+      }
     }
     // svd_flip(u_based_decision=True)
     for (index_t j = 0; j < k; ++j) {

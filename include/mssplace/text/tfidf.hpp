@@ -66,11 +66,13 @@ inline std::vector<std::string> tokenize(std::string_view doc, Utf8Errors errors
   return out;
 }
 
+struct TfidfOptions {
+  Utf8Errors utf8 = Utf8Errors::strict;  ///< what invalid UTF-8 in a description does
+};
+
 class TfidfVectorizer {
  public:
-  struct Options {
-    Utf8Errors utf8 = Utf8Errors::strict;  ///< what invalid UTF-8 in a description does
-  };
+  using Options = TfidfOptions;
 
   TfidfVectorizer() = default;
   explicit TfidfVectorizer(Options o) : opts_(o) {}
@@ -124,7 +126,7 @@ class TfidfVectorizer {
       for (std::int64_t i = lo; i < hi; ++i) {
         try {
           toks[static_cast<std::size_t>(i)] =
-              tokenize(docs[static_cast<std::size_t>(i)], opts_.utf8, detail::cat("description ", i + 1));
+              tokenize(docs[static_cast<std::size_t>(i)], opts_.utf8, mssplace::detail::cat("description ", i + 1));
         } catch (const Error& e) {
           if (errors[static_cast<std::size_t>(t)].empty()) errors[static_cast<std::size_t>(t)] = e.what();
           return;

@@ -39,12 +39,14 @@ inline std::vector<std::string> split_lines(std::string_view data) {
 }
 inline std::vector<std::string> read_descriptions(const std::string& path) { return split_lines(io::read_file(path)); }
 
+struct TfidfPcaOptions {
+  Utf8Errors utf8 = Utf8Errors::strict;  ///< invalid UTF-8 in descriptions: throw, or U+FFFD
+  PcaOptions pca{};
+};
+
 class TfidfPca {
  public:
-  struct Options {
-    Utf8Errors utf8 = Utf8Errors::strict;
-    Pca::Options pca{};
-  };
+  using Options = TfidfPcaOptions;
   static constexpr const char* format_name = "mssplace.tfidf_pca";
 
   TfidfPca() = default;
@@ -145,7 +147,13 @@ class TfidfPca {
     const auto comp = f64("components", Shape{k, v});
     Pca::Matrix cm = Eigen::Map<const Pca::Matrix>(comp.data(), k, v);
     index_t n_samples = 0;
-    if (auto it = st.metadata.find("n_samples"); it != st.metadata.end()) n_samples = std::stoll(it->second);
+    if (auto it = st.metadata.find("n_samples"); it != st.metadata.end()) {
+      try {
+        n_samples = std::stoll(it->second);
+      } catch (const std::exception&) {
+        fail<IoError>(src, ": metadata n_samples '", it->second, "' is not an integer");
+      }
+    }
     TfidfPca m(o);
     try {
       m.tfidf_ = TfidfVectorizer::from_parts(std::move(vocab), f64("idf", Shape{v}), {o.utf8});

@@ -13,11 +13,14 @@
 // (OUT/last.safetensors: weights with PyTorch names, loadable by
 // `mssplace infer`; OUT/last.train.safetensors: optimiser state + metadata),
 // and resuming continues the same run bit for bit.
+#include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <functional>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -110,7 +113,9 @@ class Trainer {
     log.epoch = e;
     log.batch_size = batch_size_;
     log.lr = opt_.lr();
-    Progress bar(o_.label + " e" + std::to_string(e), static_cast<long long>(batches.size()));
+    std::optional<Progress> bar;
+    if (o_.progress) bar.emplace(o_.label + " e" + std::to_string(e), static_cast<long long>(batches.size()));
+    const auto t0 = std::chrono::steady_clock::now();
     double sum_loss = 0, sum_rate = 0, sum_pos = 0, sum_neg = 0;
     for (std::size_t b = 0; b < batches.size(); ++b) {
       const auto& rows = batches[b];
@@ -139,14 +144,14 @@ class Trainer {
       sum_pos += res.stats.mean_pos_dist;
       sum_neg += res.stats.mean_neg_dist;
       if (o_.progress)
-        bar.update(static_cast<long long>(b + 1),
+        bar->update(static_cast<long long>(b + 1),
                    {{"loss", Progress::fmt(res.stats.loss, "%.4f")},
                     {"nz", Progress::fmt(res.stats.non_zero_rate, "%.2f")},
                     {"trip", std::to_string(res.stats.num_non_zero) + "/" + std::to_string(res.stats.num_triplets)},
                     {"bs", std::to_string(batch_size_)},
                     {"lr", Progress::fmt(opt_.lr(), "%.0e")}});
     }
-    if (o_.progress) bar.finish();
+    if (bar) bar->finish();
     const double nb = static_cast<double>(batches.size());
     log.batches = static_cast<index_t>(batches.size());
     log.loss = sum_loss / nb;
@@ -155,7 +160,7 @@ class Trainer {
     log.mean_neg_dist = sum_neg / nb;
     batch_size_ = bs_policy_.next(batch_size_, log.non_zero_rate);
     if (hooks.validate) log.val_ar_at_1 = hooks.validate();
-    log.seconds = bar.elapsed();
+    log.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     epoch_ = e;
     history_.push_back(log);
     const bool improved = hooks.validate && log.val_ar_at_1 > best_val_;
@@ -184,7 +189,7 @@ class Trainer {
   /// PREFIX.safetensors (weights) and PREFIX.train.safetensors (optimiser + run state).
   void save_checkpoint(const std::string& prefix) const {
     io::SafeTensors s;
-    opt_.save_state(s);
+    save_optimizer_state(opt_, s);
     s.metadata["epoch"] = std::to_string(epoch_);
     s.metadata["batch_size"] = std::to_string(batch_size_);
     s.metadata["best_val"] = std::to_string(best_val_);
@@ -206,7 +211,7 @@ class Trainer {
                    ": weights and training state are from different epochs (", meta(w, "epoch"), " vs ",
                    meta(s, "epoch"), "); the run was interrupted while saving — resume from the other checkpoint");
     io::load_state_dict(model_, w);
-    opt_.load_state(s);
+    load_optimizer_state(opt_, s);
     epoch_ = std::stoi(meta(s, "epoch"));
     batch_size_ = std::stol(meta(s, "batch_size"));
     best_val_ = std::stod(meta(s, "best_val"));

@@ -1,0 +1,138 @@
+// mssplace eval: the OpenPlaceRecognition AR@N / AR@1% protocol on precomputed descriptors.
+//   mssplace eval --csv TEST.csv --descriptors D.safetensors --json OUT.json [--plot FILE.png]
+//                 [--results A.json B.json ...] [--label NAME] [--search exact|hnsw] [--details]
+// D.safetensors holds `descriptors` float32 [N, D] in the CSV's row order; the CSV needs the
+// columns track, northing, easting and optionally in_query (all rows are queries when absent).
+// --plot draws AR@N (%) for N = 1..25: this run's curve and one per --results file (JSON
+// written by an earlier `mssplace eval`). With --results and --plot alone it only plots.
+// The model + dataset path (descriptors computed on the fly) exists in the library
+// (eval::evaluate_model with a descriptor callback); its flags come with the model code.
+#include <filesystem>
+#include <iostream>
+#include <memory>
+#include <mssplace/eval/hnsw.hpp>
+#include <mssplace/eval/report.hpp>
+#include <mssplace/io/safetensors.hpp>
+#include <mssplace/viz/plot.hpp>
+#include <string>
+#include <vector>
+
+#include "command.hpp"
+
+namespace mssplace::cli {
+namespace {
+
+struct EvalArgs {
+  std::string csv, descriptors, key = "descriptors", json, plot, label, search = "exact";
+  std::vector<std::string> results;
+  bool details = false;
+  int hnsw_ef = 128;
+};
+
+Tensor<float> load_descriptors(const std::string& path, const std::string& key) {
+  const auto st = io::SafeTensors::load(path);
+  MSSPLACE_CHECK(st.contains(key), IoError, path, ": no tensor '", key, "' (use --key to pick another)");
+  const auto& e = st.at(key);
+  MSSPLACE_CHECK(e.dtype == io::DType::F32 || e.dtype == io::DType::F64, IoError, path, ": tensor '", key,
+                 "' has dtype ", io::dtype_name(e.dtype), ", expected F32 (or F64) [N, D]");
+  MSSPLACE_CHECK(e.shape.rank() == 2, IoError, path, ": tensor '", key, "' has shape ", e.shape.str(),
+                 ", expected [N, D]");
+  return e.tensor<float>();
+}
+
+viz::Series curve_from_json(const std::string& path) {
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(io::read_file(path));
+  } catch (const nlohmann::json::exception& e) {
+    fail<IoError>(path, ": not valid JSON: ", e.what());
+  }
+  MSSPLACE_CHECK(j.is_object() && j.contains("ar_at_n") && j["ar_at_n"].is_array(), IoError, path,
+                 ": no ar_at_n array (not an `mssplace eval` result)");
+  viz::Series s;
+  s.label = j.contains("label") && j["label"].is_string() ? j["label"].get<std::string>()
+                                                           : std::filesystem::path(path).stem().string();
+  int n = 1;
+  for (const auto& v : j["ar_at_n"]) {
+    s.x.push_back(n++);
+    s.y.push_back(v.is_number() ? 100.0 * v.get<double>() : NAN);
+  }
+  return s;
+}
+
+viz::Series curve_from_result(const eval::EvalResult& r, const std::string& label) {
+  viz::Series s{label, {}, {}};
+  for (std::size_t i = 0; i < r.ar_at_n.size(); ++i) {
+    s.x.push_back(static_cast<double>(i + 1));
+    s.y.push_back(100.0 * r.ar_at_n[i]);
+  }
+  return s;
+}
+
+void run_eval(const EvalArgs& a) {
+  std::vector<viz::Series> curves;
+  const bool evaluating = !a.csv.empty() || !a.descriptors.empty();
+  MSSPLACE_CHECK(evaluating || (!a.results.empty() && !a.plot.empty()), ValueError,
+                 "eval needs --csv and --descriptors (or --results with --plot to only draw curves)");
+  if (evaluating) {
+    MSSPLACE_CHECK(!a.csv.empty() && !a.descriptors.empty(), ValueError, "eval needs both --csv and --descriptors");
+    const auto table = eval::read_csv(a.csv);
+    const auto places = eval::load_places(table);
+    const auto desc = load_descriptors(a.descriptors, a.key);
+    MSSPLACE_CHECK(desc.dim(0) == static_cast<index_t>(places.size()), ShapeError, a.descriptors, ": '", a.key,
+                   "' has ", desc.dim(0), " rows but ", a.csv, " has ", places.size(),
+                   " rows (one descriptor per CSV row, same order)");
+    eval::EvalOptions opt;
+    if (a.search == "hnsw")
+      opt.search = eval::hnsw_search({.ef_search = a.hnsw_ef});
+    else
+      MSSPLACE_CHECK(a.search == "exact", ValueError, "--search must be exact or hnsw, got '", a.search, "'");
+    const auto r = eval::evaluate(places, desc, opt);
+    MSSPLACE_CHECK(r.tracks.size() >= 2, ValueError, a.csv, ": only ", r.tracks.size(),
+                   " track(s); AR@N averages over ordered pairs of different tracks, so it needs at least two");
+    MSSPLACE_CHECK(r.num_pairs > 0, ValueError, a.csv, ": none of the ", r.pairs.size(),
+                   " ordered track pairs has a query with a database row within 25 m; nothing to average");
+    std::cout << eval::format_table(r);
+    const std::string label = a.label.empty() ? std::filesystem::path(a.descriptors).stem().string() : a.label;
+    if (!a.json.empty()) {
+      auto j = eval::to_json(r, a.details);
+      nlohmann::ordered_json out;
+      out["label"] = label;
+      out["csv"] = a.csv;
+      out["descriptors"] = a.descriptors;
+      out["search"] = a.search;
+      for (auto it = j.begin(); it != j.end(); ++it) out[it.key()] = it.value();
+      io::write_file_atomic(a.json, out.dump(1) + "\n");
+      std::cout << "wrote " << a.json << "\n";
+    }
+    curves.push_back(curve_from_result(r, label));
+  }
+  for (const auto& f : a.results) curves.push_back(curve_from_json(f));
+  if (!a.plot.empty()) {
+    viz::save_line_plot(a.plot, curves,
+                        {.title = "Average Recall@N", .x_label = "N (top-N retrieved)", .y_label = "AR@N (%)",
+                         .x_min = 1, .x_max = 25});
+    std::cout << "wrote " << a.plot << "\n";
+  }
+}
+
+void setup(CLI::App& app) {
+  auto a = std::make_shared<EvalArgs>();
+  app.add_option("--csv", a->csv, "test table (track, northing, easting[, in_query])")->check(CLI::ExistingFile);
+  app.add_option("--descriptors", a->descriptors, "descriptors (.safetensors, float32 [N, D] in CSV row order)")
+      ->check(CLI::ExistingFile);
+  app.add_option("--key", a->key, "tensor name in --descriptors (default: descriptors)");
+  app.add_option("--json", a->json, "write the results (ar_at_n, ar_at_1, ar_at_1_percent, num_pairs, pairs)");
+  app.add_option("--plot", a->plot, "draw the AR@N curve(s) as a PNG");
+  app.add_option("--results", a->results, "earlier result JSON files to add to the plot")->check(CLI::ExistingFile);
+  app.add_option("--label", a->label, "name of this run in the JSON and the plot (default: descriptors file stem)");
+  app.add_option("--search", a->search, "exact (default) or hnsw (approximate, for very large maps)");
+  app.add_option("--hnsw-ef", a->hnsw_ef, "HNSW search list size (default 128)");
+  app.add_flag("--details", a->details, "also store per-query retrievals in the JSON");
+  app.callback([a] { run_eval(*a); });
+}
+
+Register reg{{"eval", "AR@N / AR@1% place-recognition evaluation (OpenPlaceRecognition protocol)", setup}};
+
+}  // namespace
+}  // namespace mssplace::cli

@@ -1,0 +1,9 @@
+#pragma once
+// Models: the MSSPlace branches built from layers and compose.
+#include "mssplace/models/image_branch.hpp"
+#include "mssplace/models/resnet.hpp"
+#include "mssplace/models/text_infer.hpp"
+#include "mssplace/models/text_model.hpp"
+#include "mssplace/models/cloud_infer.hpp"
+#include "mssplace/models/minkfpn.hpp"
+#include "mssplace/models/minkloc3d.hpp"
