@@ -76,18 +76,17 @@ HnswCase& hnsw_case(index_t nd, index_t dim, bool build_index) {
     c.db = clustered(nd, dim, 1);
     c.q = clustered(1000, dim, 2);
   }
-  if (build_index && !c.index) {
-    c.index = std::make_unique<HnswIndex>(c.db, HnswOptions{.M = 16, .ef_construction = 100});
-    c.exact = knn_exact(c.db, c.q, 10);
-  }
+  if (build_index && !c.index) c.index = std::make_unique<HnswIndex>(c.db, HnswOptions{.M = 16, .ef_construction = 100});
+  if (build_index && c.exact.num_queries == 0) c.exact = knn_exact(c.db, c.q, 10);
   return c;
 }
 
 void BM_HnswBuild(benchmark::State& st) {
   auto& c = hnsw_case(st.range(0), st.range(1), false);
   for (auto _ : st) {
-    HnswIndex index(c.db, {.M = 16, .ef_construction = 100});
-    benchmark::DoNotOptimize(&index);
+    auto index = std::make_unique<HnswIndex>(c.db, HnswOptions{.M = 16, .ef_construction = 100});
+    benchmark::DoNotOptimize(index.get());
+    if (!c.index) c.index = std::move(index);  // BM_HnswSearch reuses it (a 1M build takes minutes)
   }
   st.counters["points/s"] = benchmark::Counter(double(st.range(0)) * double(st.iterations()), benchmark::Counter::kIsRate);
 }

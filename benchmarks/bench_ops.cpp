@@ -2,7 +2,7 @@
 // Every case reports real time and a "FLOP/s" rate counter. Thread count: OMP_NUM_THREADS.
 //   build/benchmarks/bench_ops --benchmark_filter=Conv2d
 // Compared with PyTorch by benchmarks/compare_torch.py (rows in benchmarks/compare/ops.py).
-// smoke-filter: ^(BM_Sgemm/512|BM_Conv2dFwd/256/16/20|BM_BatchNormFwdBwd/64/32/40|BM_MaxPool2dFwdBwd/64/64/80|BM_GeMFwdBwd/256/14/20)$
+// smoke-filter: ^(BM_Sgemm/512|BM_Conv2dFwd/256/16/20|BM_BatchNormFwdBwd/64/32/40|BM_MaxPool2dFwdBwd/64/64/80|BM_GeMFwdBwd/256/14/20)/real_time$
 #include <benchmark/benchmark.h>
 
 #include <mssplace/ops/batch_norm.hpp>

@@ -9,7 +9,7 @@
 //   BM_CloudFwd/16                   eval forward on 16 clouds
 //   BM_CloudMaps/16                  only the coordinate and kernel maps the model builds
 // Thread count: OMP_NUM_THREADS.
-// smoke-filter: ^(BM_SparseKernelMap/4096|BM_SparseConvFwd/4096/64)$
+// smoke-filter: ^(BM_SparseKernelMap/4096|BM_SparseConvFwd/4096/64)/real_time$
 #include <benchmark/benchmark.h>
 
 #include <mssplace/models/minkloc3d.hpp>
@@ -45,9 +45,10 @@ Tensor<float> det_cloud(int c, index_t n) {
     const int kind = int((u[static_cast<std::size_t>(4 * i + 3)] + 0.5) * 4);
     if (kind == 0) z = -0.6 + 0.02 * z;
     else if (kind == 1) x = x < 0 ? -0.8 : 0.8;
-    else if (kind == 2) y = 0.5 * std::round(y * 2) / 2;
+    else if (kind == 2) y = 0.5 * std::nearbyint(y * 2) / 2;  // half to even, as np.round
     else { x *= 0.3; y *= 0.3; z *= 0.3; }
-    p[3 * i] = float(x), p[3 * i + 1] = float(y), p[3 * i + 2] = float(z);
+    // x 0.35: 2.5 occupied neighbours per voxel, as a real scan (pytorch-baseline.md §4).
+    p[3 * i] = float(x * 0.35), p[3 * i + 1] = float(y * 0.35), p[3 * i + 2] = float(z * 0.35);
   }
   return p;
 }
@@ -124,11 +125,11 @@ void BM_SparseConvGemmOnly(benchmark::State& st) {
     parallel_chunks(static_cast<std::int64_t>(bins.size()), [&](int, std::int64_t lo, std::int64_t hi) {
       for (std::int64_t b = lo; b < hi; ++b)
         for (int k : bins[static_cast<std::size_t>(b)]) {
-          ps[k].matrix().noalias() = xs[k].matrix() * w.matrix();
+          const index_t n = xs[k].dim(0);
+          ops::detail::gemm<float>(false, false, n, C, C, 1.f, xs[k].data(), C, w.data(), C, 0.f, ps[k].data(), C);
           if (backward) {
-            xs[k].matrix().noalias() = ps[k].matrix() * w.matrix().transpose();
-            RowMatrix<float> d = xs[k].matrix().transpose() * ps[k].matrix();
-            benchmark::DoNotOptimize(d.data());
+            ops::detail::gemm<float>(false, true, n, C, C, 1.f, ps[k].data(), C, w.data(), C, 0.f, xs[k].data(), C);
+            ops::detail::gemm<float>(true, false, C, C, n, 1.f, xs[k].data(), C, ps[k].data(), C, 1.f, dw.data(), C);
           }
         }
     });

@@ -23,6 +23,8 @@ same thread count (OMP_NUM_THREADS / OPENBLAS_NUM_THREADS for the binary and
 this process, and torch.set_num_threads). Repetitions are interleaved (every
 row once per repetition, mssplace then torch) and the table shows medians:
 name, mssplace_ms, torch_ms, ratio = mssplace / torch (< 1: mssplace faster).
+--cpu-time (with --threads 1) compares CPU time instead: on a machine shared
+with other jobs wall time mostly measures the scheduler.
 
 By default torch runs with the TUNED glibc allocator of pytorch-baseline.md
 (MALLOC_MMAP_THRESHOLD_/MALLOC_TRIM_THRESHOLD_ raised, set by re-executing this
@@ -51,6 +53,8 @@ def parse_args():
     ap.add_argument("--json", default="", help="write the results to this file")
     ap.add_argument("--reps", type=int, default=5, help="interleaved repetitions (default 5)")
     ap.add_argument("--min-time", type=float, default=0.3, help="seconds per sample on each side (default 0.3)")
+    ap.add_argument("--cpu-time", action="store_true",
+                    help="compare CPU time instead of wall time (robust on a busy machine; needs --threads 1)")
     ap.add_argument("--default-malloc", action="store_true", help="do not tune glibc malloc for torch")
     ap.add_argument("--list", action="store_true", help="list the rows and exit")
     return ap.parse_args()
@@ -77,7 +81,7 @@ def discover(threads):
 _UNIT_MS = {"ns": 1e-6, "us": 1e-3, "ms": 1.0, "s": 1e3}
 
 
-def run_mssplace(build, row, min_time, env):
+def run_mssplace(build, row, min_time, env, cpu=False):
     exe = os.path.join(build, "benchmarks", row["bench"])
     if not os.path.exists(exe):
         return None, f"missing {exe}"
@@ -96,16 +100,17 @@ def run_mssplace(build, row, min_time, env):
     if not bms:
         return None, f"no benchmark matches {row['filter']}"
     b = bms[0]
-    return b["real_time"] * _UNIT_MS[b.get("time_unit", "ns")], None
+    return b["cpu_time" if cpu else "real_time"] * _UNIT_MS[b.get("time_unit", "ns")], None
 
 
-def time_torch(fn, min_time):
+def time_torch(fn, min_time, cpu=False):
+    clock = time.process_time if cpu else time.perf_counter
     n, t = 1, 0.0
     while True:
-        t0 = time.perf_counter()
+        t0 = clock()
         for _ in range(n):
             fn()
-        t = time.perf_counter() - t0
+        t = clock() - t0
         if t >= min_time or n >= 1 << 20:
             return 1e3 * t / n
         n = max(n * 2, int(n * min_time / max(t, 1e-9) * 1.1))
@@ -122,6 +127,9 @@ def main():
         os.execve(sys.executable, [sys.executable] + sys.argv, env)
     bench_env = {k: v for k, v in env.items() if k not in TUNED}  # mssplace has its own caching allocator
 
+    if a.cpu_time and a.threads != 1:
+        print("compare_torch: --cpu-time needs --threads 1 (the benchmark's cpu_time is one thread's)", file=sys.stderr)
+        return 2
     import torch
     torch.set_num_threads(a.threads)
     rows = [r for r in discover(a.threads) if re.search(a.filter, r["name"])]
@@ -133,7 +141,8 @@ def main():
         print("compare_torch: no rows (check --filter and benchmarks/compare/)", file=sys.stderr)
         return 1
     print(f"# threads {a.threads}, {a.reps} interleaved reps, torch {torch.__version__}, "
-          f"torch malloc {'default' if a.default_malloc else 'TUNED'}, build {a.build}", file=sys.stderr)
+          f"torch malloc {'default' if a.default_malloc else 'TUNED'}, build {a.build}, "
+          f"{'CPU' if a.cpu_time else 'wall'} time", file=sys.stderr)
     for r in rows:
         if r.get("setup"):
             r["setup"]()
@@ -144,12 +153,12 @@ def main():
     for rep in range(a.reps):
         for r in rows:
             if r["name"] not in err:
-                v, e = run_mssplace(a.build, r, a.min_time, bench_env)
+                v, e = run_mssplace(a.build, r, a.min_time, bench_env, a.cpu_time)
                 if e:
                     err[r["name"]] = e
                 else:
                     ms[r["name"]].append(v)
-            th[r["name"]].append(time_torch(r["torch"], a.min_time))
+            th[r["name"]].append(time_torch(r["torch"], a.min_time, a.cpu_time))
         print(f"# rep {rep + 1}/{a.reps} done", file=sys.stderr)
 
     out = []

@@ -5,6 +5,7 @@
 #include "mssplace/data/augment_cloud.hpp"
 #include "mssplace/data/augment_image.hpp"
 #include "mssplace/data/cameras.hpp"
+#include "mssplace/data/cloud_batch.hpp"
 #include "mssplace/data/cloud_io.hpp"
 #include "mssplace/data/csv.hpp"
 #include "mssplace/data/image_io.hpp"

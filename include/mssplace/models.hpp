@@ -1,6 +1,8 @@
 #pragma once
 // Models: the MSSPlace branches built from layers and compose.
 #include "mssplace/models/image_branch.hpp"
+#include "mssplace/models/late_fusion.hpp"
+#include "mssplace/models/mssplace.hpp"
 #include "mssplace/models/resnet.hpp"
 #include "mssplace/models/text_infer.hpp"
 #include "mssplace/models/text_model.hpp"

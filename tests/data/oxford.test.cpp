@@ -101,7 +101,7 @@ TEST_SUITE("data") {
     CHECK(tr.row(0).cloud_path.find("/run0/pointcloud_20m_10overlap/100.bin") != std::string::npos);
     CHECK(tr.get(0).cloud.shape() == Shape{4096, 3});
   }
-  TEST_CASE("oxford: missing files, wrong sizes, bad values; fail or skip and report") {
+  TEST_CASE("oxford: missing files, wrong sizes, bad values: fail, or skip and report") {
     TempDir d("oxford_bad");
     write_oxford(d.path, "train");
     PlaceDatasetOptions o;

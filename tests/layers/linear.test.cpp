@@ -32,5 +32,20 @@ TEST_SUITE("layers") {
     Linear<5, 3> lin(rng);
     Context<float> ctx;
     CHECK_THROWS_AS(lin.forward(ctx, ctx.input(Tensor<float>({2, 4}))), ShapeError);
+    CHECK_THROWS_AS(lin.forward(ctx, ctx.input(Tensor<float>({2, 3, 4}))), ShapeError);
+  }
+  TEST_CASE("Linear on [B, n, In] acts on the last dimension (like nn.Linear), gradients included") {
+    Rng rng(5);
+    Linear<5, 3, double> lin(rng);
+    auto x3 = testing::random_tensor({2, 4, 5}, 6);
+    Context<double> ctx(Mode::train);
+    auto a = ctx.input(x3, true);
+    auto y3 = lin.forward(ctx, a);
+    CHECK(y3.shape() == Shape{2, 4, 3});
+    auto y2 = lin.forward(ctx, ctx.input(x3.reshape({8, 5})));
+    CHECK(y3.value().to_vector() == y2.value().to_vector());
+    ctx.backward(y3);
+    CHECK(a.grad().shape() == Shape{2, 4, 5});
+    CHECK(a.grad().array().abs().sum() > 0);
   }
 }

@@ -184,7 +184,7 @@ TEST_SUITE("models") {
     check_cases(model, g, "semantic", "masks_");
   }
 
-  TEST_CASE("trunk initialisation from a converted torchvision file; strict errors name the keys") {
+  TEST_CASE("trunk initialisation from a converted torchvision file, strict errors name the keys") {
     auto g = testing::golden("image_branch");
     auto full = hashed_weights(g, "image");
     // what tools/convert_checkpoint.py writes for torchvision weights: the trunk only
@@ -251,7 +251,7 @@ TEST_SUITE("models") {
     std::filesystem::remove_all(dir);
   }
 
-  TEST_CASE("a training step reaches every parameter; B = 1 keeps the batch dim") {
+  TEST_CASE("a training step reaches every parameter, B = 1 keeps the batch dim") {
     Rng rng(6);
     ImageModel<float> model(rng);
     Context<float> ctx(Mode::train);

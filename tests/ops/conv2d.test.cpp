@@ -61,7 +61,7 @@ TEST_SUITE("ops") {
     auto r = gradcheck(
         [&](Context<double>&, const std::vector<Var<double>>& v) { return ops::conv2d(v[0], v[1], &v[2], {2, 1}); },
         in);
-    ops::detail::conv_block_floats() = index_t{1} << 20;
+    ops::detail::conv_block_floats() = index_t{1} << 19;
     CHECK_MESSAGE(r.ok, r.report);
   }
 
@@ -87,7 +87,7 @@ TEST_SUITE("ops") {
       const int stride = sname.find("s2") != std::string::npos ? 2 : 1;
       const int pad = k == 7 ? 3 : (sname.find("p1") != std::string::npos ? 1 : 0);
       // batch split across threads / whole-pool GEMMs; one im2col block / a block per output row
-      for (auto [per, block] : {std::pair{1, index_t{1} << 20}, std::pair{0, index_t{1} << 20}, std::pair{1, index_t{1}}}) {
+      for (auto [per, block] : {std::pair{1, index_t{1} << 19}, std::pair{0, index_t{1} << 19}, std::pair{1, index_t{1}}}) {
         ops::detail::conv_items_per_thread() = per;
         ops::detail::conv_block_floats() = block;
         Context<float> ctx(Mode::train);
@@ -103,7 +103,7 @@ TEST_SUITE("ops") {
         if (has_bias) check_close(b.grad(), gf.get<float>(p + "db"), p + "db");
       }
       ops::detail::conv_items_per_thread() = 1;
-      ops::detail::conv_block_floats() = index_t{1} << 20;
+      ops::detail::conv_block_floats() = index_t{1} << 19;
     }
   }
 

@@ -2,6 +2,8 @@
 
 #include <mssplace/autograd/gradcheck.hpp>
 #include <mssplace/ops/pool2d.hpp>
+#include <cmath>
+#include <limits>
 #include <string>
 
 #include "support/testing.hpp"
@@ -59,7 +61,7 @@ TEST_SUITE("ops") {
     }
   }
 
-  TEST_CASE("max_pool2d ties pick the first maximum; padding is never selected") {
+  TEST_CASE("max_pool2d ties pick the first maximum, padding is never selected") {
     Context<double> ctx(Mode::train);
     auto x = ctx.input(Tensor<double>::full({1, 1, 3, 3}, -5.0), true);
     auto y = ops::max_pool2d(x, {3, 2, 1});  // output 2x2, all -5 (padding = -inf)
@@ -69,6 +71,17 @@ TEST_SUITE("ops") {
     // window (0,0) covers rows/cols 0..1 -> first is (0,0); (0,1) covers cols 1..2 -> (0,1)... each picks its
     // top-left in-image element: (0,0), (0,1), (1,0), (1,1).
     CHECK(x.grad().to_vector() == std::vector<double>{1, 1, 0, 1, 1, 0, 0, 0, 0});
+  }
+
+  TEST_CASE("max_pool2d propagates NaN and picks the last NaN, like PyTorch") {
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    Context<double> ctx(Mode::train);
+    auto x = ctx.input(Tensor<double>::from({1, 1, 2, 2}, {nan, 1, nan, 2}), true);
+    auto y = ops::max_pool2d(x, {2, 2, 0});
+    CHECK(std::isnan(y.value()[0]));
+    ctx.backward(y);
+    CHECK(x.grad()[2] == 1.0);  // torch.max_pool2d(..., return_indices=True) gives index 2
+    CHECK(x.grad()[0] == 0.0);
   }
 
   TEST_CASE("max_pool2d bad shapes and options") {

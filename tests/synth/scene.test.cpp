@@ -44,7 +44,7 @@ TEST_SUITE("synth") {
     CHECK(h.t == doctest::Approx(5));
     CHECK(h.n.z == 1.0f);
   }
-  TEST_CASE("world: the route is a closed loop on the grid; tracks drive in the right lane") {
+  TEST_CASE("world: the route is a closed loop on the grid, tracks drive in the right lane") {
     const WorldConfig cfg = preset_config("tiny");
     const World w = make_world(cfg, 3);
     CHECK(w.route.size() == static_cast<std::size_t>(cfg.grid_x * cfg.grid_y));

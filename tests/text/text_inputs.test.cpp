@@ -63,3 +63,23 @@ TEST_SUITE("text") {
     CHECK_THROWS_WITH_AS(encode_texts(m, texts), doctest::Contains("camera bad"), ValueError);
   }
 }
+
+TEST_SUITE("text") {
+  TEST_CASE("files written by tools/convert_text_embeddings.py from torch .pt") {
+    const auto want = testing::golden("text_embeddings");
+    const std::string g = std::string(MSSPLACE_GOLDEN_DIR) + "/text/converted/";
+    for (const char* cam : {"stereo_centre", "mono_rear"}) {
+      EmbeddingPack pack(g + "pack/clip/" + cam + ".safetensors");
+      CHECK(pack.dim() == 8);
+      std::vector<std::string> ts{"1400505794141322", "1400505794641322"}, paths;
+      for (const auto& t : ts) {
+        const auto ref = want.get<float>(std::string(cam) + "/" + t);
+        CHECK(pack.get(t).to_vector() == ref.to_vector());
+        paths.push_back(g + "npy/clip/" + cam + "/" + t + ".npy");
+        CHECK(load_text_embedding(paths.back()).to_vector() == ref.to_vector());
+      }
+      CHECK(load_text_embeddings(paths, 8).shape() == Shape{2, 8});
+      CHECK(pack.batch(ts).shape() == Shape{2, 8});
+    }
+  }
+}

@@ -55,3 +55,24 @@ TEST_SUITE("text") {
     CHECK_THROWS_AS(tokenize("ab\xff""cd"), ValueError);
   }
 }
+
+#include "support/testing.hpp"
+
+TEST_SUITE("text") {
+  TEST_CASE("every code point: lower() and \\w equal Python 3.11's (hash of all 1,112,064)") {
+    const auto g = testing::golden("text_tfidf");
+    const auto want = g.at("unicode_fnv1a").values<std::uint8_t>();
+    std::uint64_t expect = 0;
+    for (int i = 7; i >= 0; --i) expect = (expect << 8) | want[static_cast<std::size_t>(i)];
+    std::uint64_t h = 0xCBF29CE484222325ull;
+    auto mix = [&](unsigned char b) { h = (h ^ b) * 0x100000001B3ull; };
+    for (char32_t c = 0; c < 0x110000; ++c) {
+      if (c >= 0xD800 && c <= 0xDFFF) continue;
+      const char32_t one[1] = {c};
+      for (char32_t l : lower(std::u32string_view(one, 1)))
+        for (int k = 0; k < 4; ++k) mix(static_cast<unsigned char>((l >> (8 * k)) & 0xFF));
+      mix(is_word_char(c) ? 1 : 0);
+    }
+    CHECK(h == expect);
+  }
+}

@@ -113,7 +113,27 @@ def build(in_channels):
     return model.double().eval()
 
 
+def export(folder):
+    """Full hashed weights (OPR names) and per-case infer inputs / references, for checking
+    `mssplace infer` end to end (not checked in: the weights are 11 MB)."""
+    os.makedirs(folder, exist_ok=True)
+    for c, kind in ((3, "image"), (1, "semantic")):
+        st.save(os.path.join(folder, f"{kind}_weights.safetensors"),
+                {k: v for k, v in build(c).float().state_dict().items()})
+    path = os.path.join(os.path.dirname(__file__), "..", "..", "tests", "golden", "image_branch.safetensors")
+    t, meta = st.load(path)
+    for name in json.loads(meta["cases"]):
+        ins = {k[len(name) + 1:]: v for k, v in t.items() if k.startswith(name + ".") and
+               (".images_" in k or ".masks_" in k)}
+        st.save(os.path.join(folder, f"{name}_input.safetensors"), ins)
+        st.save(os.path.join(folder, f"{name}_reference.safetensors"),
+                {"final_descriptor": t[name + ".final_descriptor_f64"]})
+    print("exported to", folder)
+
+
 def main():
+    if len(sys.argv) == 3 and sys.argv[1] == "--export":
+        return export(sys.argv[2])
     torch.manual_seed(0)
     out = {}
     meta = {}

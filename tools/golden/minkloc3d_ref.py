@@ -29,6 +29,16 @@ def keys(c):
     return ((c[:, 0] * R + (c[:, 1] + OFF)) * R + (c[:, 2] + OFF)) * R + (c[:, 3] + OFF)
 
 
+def unkeys(k):
+    """Inverse of keys."""
+    z = k % R - OFF
+    k = k // R
+    y = k % R - OFF
+    k = k // R
+    x = k % R - OFF
+    return torch.stack([k // R, x, y, z], 1)
+
+
 class Map:
     def __init__(self, coords, stride):
         self.coords = coords  # int64 [N, 4]
@@ -63,7 +73,7 @@ class Manager:
         if t not in self.maps:
             c = self.maps[s].coords.clone()
             c[:, 1:] = torch.div(c[:, 1:], t, rounding_mode="floor") * t
-            self.maps[t] = Map(torch.unique(c, dim=0), t)
+            self.maps[t] = Map(unkeys(torch.unique(keys(c))), t)
         return t
 
     def kernel_map(self, s_in, s_out, K, transposed):
@@ -266,7 +276,7 @@ def oxford_like(n_clouds, n_points, seed):
 
 
 def det_cloud(c, n):
-    """Oxford-like cloud c of n points from det_values (benchmarks/bench_sparse.cpp det_cloud, same voxels)."""
+    """Oxford-like cloud c of n points in [-1, 1] from det_values (bench_sparse.cpp det_cloud: same voxels)."""
     u = det_values(f"cloud{c}", n * 4).reshape(n, 4)
     x, y, z = 2 * u[:, 0], 2 * u[:, 1], 2 * u[:, 2]
     kind = ((u[:, 3] + 0.5) * 4).astype(np.int64)
@@ -274,7 +284,9 @@ def det_cloud(c, n):
     x = np.where(kind == 1, np.where(x < 0, -0.8, 0.8), x)
     y = np.where(kind == 2, 0.5 * np.round(y * 2) / 2, y)
     x, y, z = [np.where(kind == 3, v * 0.3, v) for v in (x, y, z)]
-    return np.stack([x, y, z], 1).astype(np.float32)
+    # x 0.35 concentrates the surfaces like a real scan: 2.5 occupied 3x3x3 neighbours per
+    # voxel at q = 0.01, the "sparse" regime of pytorch-baseline.md §4.
+    return (np.stack([x, y, z], 1) * 0.35).astype(np.float32)
 
 
 def quantize_batch(clouds, q):

@@ -18,7 +18,8 @@ _NP = {v: k for k, v in _DTYPES.items()}
 def _to_numpy(v):
     if hasattr(v, "detach"):  # torch.Tensor
         v = v.detach().cpu().numpy()
-    return np.ascontiguousarray(v)
+    a = np.asarray(v)  # keeps 0-d arrays 0-d (np.ascontiguousarray would make them [1])
+    return a if a.flags.c_contiguous else a.copy(order="C")
 
 
 def save(path, tensors, metadata=None):

@@ -136,6 +136,16 @@ def main():
         assert np.all(top2[1] - top2[0] > 1e-6), top2
         print(tag, "docs", len(docs), "vocab", len(vocab), "K", k, "singular values", np.round(sv, 4),
               "min rel gap", np.min(np.diff(-sv) / sv[:-1]) if k > 1 else None)
+    # Exhaustive check of the Unicode tables: FNV-1a 64 over, for every code point c
+    # (surrogates excluded): UTF-32LE of chr(c).lower(), then 1 byte (c is a word char).
+    h = 0xCBF29CE484222325
+    for c in range(0x110000):
+        if 0xD800 <= c <= 0xDFFF:
+            continue
+        ch = chr(c)
+        for byte in ch.lower().encode("utf-32-le") + bytes([1 if (ch.isalnum() or ch == "_") else 0]):
+            h = ((h ^ byte) * 0x100000001B3) & 0xFFFFFFFFFFFFFFFF
+    out["unicode_fnv1a"] = np.frombuffer(h.to_bytes(8, "little"), dtype=np.uint8)
     st.save(os.path.join(ROOT, "text_tfidf.safetensors"), out,
             {"generator": "tools/golden/text_tfidf.py", "sklearn": sklearn.__version__})
 

@@ -1,12 +1,13 @@
 #pragma once
 // Linear<In, Out, T>: y = x W^T + b, PyTorch nn.Linear. Input [N, In], output
-// [N, Out]; parameters "weight" [Out, In] and (Options::bias) "bias" [Out],
+// [N, Out] (or [..., In] -> [..., Out]: leading dims are flattened); parameters "weight" [Out, In] and (Options::bias) "bias" [Out],
 // initialised U(+-1/sqrt(In)) like PyTorch. Options are fixed at construction.
 #include <string_view>
 
 #include "mssplace/autograd/context.hpp"
 #include "mssplace/layers/init.hpp"
 #include "mssplace/ops/linear.hpp"
+#include "mssplace/ops/shape.hpp"
 
 namespace mssplace {
 
@@ -31,8 +32,16 @@ struct Linear {
     }
   }
 
-  /// x [N, In] -> [N, Out].
+  /// x [N, In] -> [N, Out]; x [d0, .., In] -> [d0, .., Out].
   output_type forward(Context<T>& ctx, const input_type& x) {
+    const Shape& s = x.shape();
+    if (s.rank() > 2) {
+      MSSPLACE_CHECK(s.dim(-1) == In, ShapeError, "Linear<", In, ", ", Out, ">: input has shape ", s.str(),
+                     ", expected last dimension ", In);
+      Shape os = s;
+      os[os.rank() - 1] = Out;
+      return ops::reshape(forward(ctx, ops::reshape(x, Shape{s.numel() / In, In})), os);
+    }
     Var<T> w = ctx.param(weight);
     if (!opt.bias) return ops::linear(x, w);
     Var<T> b = ctx.param(bias);

@@ -4,6 +4,7 @@
 // Large tensors are split into chunks run on the OpenMP pool.
 #include <algorithm>
 #include <cmath>
+#include <unsupported/Eigen/SpecialFunctions>  // vectorised erf (Eigen's float erf is a rational approximation)
 
 #include "mssplace/autograd/context.hpp"
 #include "mssplace/core/parallel.hpp"
@@ -17,6 +18,10 @@ void pointwise_chunks(index_t n, F&& f) {
   constexpr index_t chunk = 1 << 14;
   parallel_for(0, (n + chunk - 1) / chunk, [&](index_t c) { f(c * chunk, std::min(n, (c + 1) * chunk)); });
 }
+template <class T>
+using ConstChunk = Eigen::Map<const Eigen::Array<T, Eigen::Dynamic, 1>>;  // unaligned slice [lo, hi)
+template <class T>
+using Chunk = Eigen::Map<Eigen::Array<T, Eigen::Dynamic, 1>>;
 }  // namespace detail
 
 /// max(x, 0).
@@ -55,7 +60,8 @@ Var<T> gelu(const Var<T>& x) {
   T* op = out.data();
   const T inv_sqrt2 = T(0.70710678118654752440);
   detail::pointwise_chunks(xv.numel(), [&](index_t lo, index_t hi) {
-    for (index_t i = lo; i < hi; ++i) op[i] = T(0.5) * xp[i] * (T(1) + std::erf(xp[i] * inv_sqrt2));
+    const detail::ConstChunk<T> xa(xp + lo, hi - lo);
+    detail::Chunk<T>(op + lo, hi - lo) = T(0.5) * xa * (T(1) + (xa * inv_sqrt2).erf());
   });
   return ctx.record("gelu", std::move(out), {x}, [x, xv, inv_sqrt2](Context<T>& c, const Tensor<T>& g) {
     if (auto* gx = c.grad_sink(x)) {
@@ -64,18 +70,15 @@ Var<T> gelu(const Var<T>& x) {
       const T* gp = g.data();
       T* dp = gx->data();
       detail::pointwise_chunks(xv.numel(), [&](index_t lo, index_t hi) {
-        for (index_t i = lo; i < hi; ++i) {
-          const T v = xp[i];
-          const T cdf = T(0.5) * (T(1) + std::erf(v * inv_sqrt2));
-          const T pdf = inv_sqrt_2pi * std::exp(T(-0.5) * v * v);
-          dp[i] += gp[i] * (cdf + v * pdf);
-        }
+        const detail::ConstChunk<T> xa(xp + lo, hi - lo), ga(gp + lo, hi - lo);
+        detail::Chunk<T>(dp + lo, hi - lo) +=
+            ga * (T(0.5) * (T(1) + (xa * inv_sqrt2).erf()) + inv_sqrt_2pi * xa * (T(-0.5) * xa.square()).exp());
       });
     }
   });
 }
 
-/// 1 / (1 + exp(-x)), evaluated without overflow for large |x|.
+/// 1 / (1 + exp(-x)), finite for all x.
 /// Backward: dy/dx = y (1 - y), so dx += g y (1 - y) using the cached output y.
 template <class T>
 Var<T> sigmoid(const Var<T>& x) {
@@ -85,15 +88,8 @@ Var<T> sigmoid(const Var<T>& x) {
   const T* xp = xv.data();
   T* op = out.data();
   detail::pointwise_chunks(xv.numel(), [&](index_t lo, index_t hi) {
-    for (index_t i = lo; i < hi; ++i) {
-      const T v = xp[i];
-      if (v >= T(0)) {
-        op[i] = T(1) / (T(1) + std::exp(-v));
-      } else {
-        const T e = std::exp(v);
-        op[i] = e / (T(1) + e);
-      }
-    }
+    // exp(-x) overflows to inf for very negative x, giving exactly 0: no NaN.
+    detail::Chunk<T>(op + lo, hi - lo) = (T(1) + (-detail::ConstChunk<T>(xp + lo, hi - lo)).exp()).inverse();
   });
   const Tensor<T> yv = out;  // shallow: the output is never modified after recording
   return ctx.record("sigmoid", std::move(out), {x}, [x, yv](Context<T>& c, const Tensor<T>& g) {

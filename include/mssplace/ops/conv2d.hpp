@@ -96,15 +96,18 @@ void col2im_add(const T* col, const ConvGeom& g, index_t oy0, index_t oy1, T* dx
 }
 
 /// Output rows per im2col block: the column buffer [K, rows*Wo] is kept near
-/// 4 MiB (cache-resident between im2col and the GEMM's packing) while each
-/// GEMM stays wide enough that packing W is amortised.
+/// 2 MiB (cache-resident between im2col and the GEMM's packing) while each
+/// GEMM keeps >= 320 columns so that packing W is amortised. Measured on the
+/// ResNet shapes (1 thread, OpenBLAS): 2 MiB blocks beat whole-image im2col
+/// by 3-8% at 64 channels; 256 channels (P = 320) stays one block.
 inline index_t& conv_block_floats() {  // tunable (tests force many small blocks)
-  static index_t v = index_t{1} << 20;
+  static index_t v = index_t{1} << 19;
   return v;
 }
 inline index_t conv_block_rows(const ConvGeom& g) {
+  const index_t min_rows = (320 + g.Wo - 1) / std::max<index_t>(1, g.Wo);
   const index_t target = conv_block_floats() / std::max<index_t>(1, g.K() * g.Wo);
-  return std::clamp<index_t>(target, 1, g.Ho);
+  return std::clamp<index_t>(std::max(target, std::min(min_rows, conv_block_floats())), 1, g.Ho);
 }
 
 /// Batch items are split across threads (single-threaded GEMMs) when there are

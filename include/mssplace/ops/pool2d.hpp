@@ -3,7 +3,7 @@
 //   y[n, c, oy, ox] = max over the kernel window at (oy*s - p, ox*s - p),
 // padding counts as -inf (it is never selected), Ho = floor((H + 2p - k)/s) + 1.
 // Ties pick the first maximum in row-major window order, as PyTorch does;
-// NaN propagates (a NaN in the window is selected).
+// NaN propagates (the last NaN in the window is selected, like PyTorch's CPU kernel).
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -46,27 +46,60 @@ Var<T> max_pool2d(const Var<T>& x, Pool2dOptions o = {}) {
   const T* xp = xv.data();
   T* yp = out.data();
   std::int32_t* ap = arg ? arg->data() : nullptr;
+  // Separable: a horizontal pass (max over the window's columns, per input
+  // row) then a vertical pass over rows, both with branch-free selects; the
+  // first maximum in row-major window order is the first row's first column
+  // that reaches the max, which is what the strict '>' in both passes keeps.
   parallel_for(0, N * C, [&](index_t plane) {
+    thread_local std::vector<T> hval;
+    thread_local std::vector<std::int32_t> hcol, rowidx;
+    hval.resize(static_cast<std::size_t>(H * Wo));
+    hcol.resize(static_cast<std::size_t>(H * Wo));
+    rowidx.resize(static_cast<std::size_t>(Wo));
     const T* xc = xp + plane * H * W;
+    for (index_t iy = 0; iy < H; ++iy) {
+      const T* xr = xc + iy * W;
+      T* hv = hval.data() + iy * Wo;
+      std::int32_t* hc = hcol.data() + iy * Wo;
+      for (index_t ox = 0; ox < Wo; ++ox) {
+        hv[ox] = -std::numeric_limits<T>::infinity();
+        hc[ox] = static_cast<std::int32_t>(std::max<index_t>(0, ox * s - p));
+      }
+      for (index_t j = 0; j < k; ++j) {  // taps in order: the strict '>' keeps the first maximum
+        const index_t ox0 = std::min(Wo, std::max<index_t>(0, (p - j + s - 1) / s));
+        const index_t ox1 = std::max(ox0, std::min(Wo, (W + p - j + s - 1) / s));
+        const T* xj = xr + j - p;
+        for (index_t ox = ox0; ox < ox1; ++ox) {  // independent across ox: vectorises
+          const T v = xj[ox * s];
+          const bool take = v > hv[ox] || v != v;  // NaN propagates, like PyTorch
+          hv[ox] = take ? v : hv[ox];
+          hc[ox] = take ? static_cast<std::int32_t>(ox * s + j - p) : hc[ox];
+        }
+      }
+    }
     T* yc = yp + plane * Ho * Wo;
     std::int32_t* ac = ap ? ap + plane * Ho * Wo : nullptr;
     for (index_t oy = 0; oy < Ho; ++oy) {
       const index_t y0 = std::max<index_t>(0, oy * s - p), y1 = std::min(H, oy * s - p + k);
+      T* yr = yc + oy * Wo;
+      std::int32_t* ri = ac ? ac + oy * Wo : rowidx.data();  // scratch when no argmax is kept
+      const T* h0 = hval.data() + y0 * Wo;
+      const std::int32_t* c0 = hcol.data() + y0 * Wo;
+      const auto base0 = static_cast<std::int32_t>(y0 * W);
       for (index_t ox = 0; ox < Wo; ++ox) {
-        const index_t x0 = std::max<index_t>(0, ox * s - p), x1 = std::min(W, ox * s - p + k);
-        T best = -std::numeric_limits<T>::infinity();
-        index_t bi = y0 * W + x0;
-        for (index_t iy = y0; iy < y1; ++iy)
-          for (index_t ix = x0; ix < x1; ++ix) {
-            const T v = xc[iy * W + ix];
-            if (v > best || std::isnan(v)) {
-              best = v;
-              bi = iy * W + ix;
-              if (std::isnan(v)) iy = y1 - 1, ix = x1 - 1;  // stop scanning: NaN wins
-            }
-          }
-        yc[oy * Wo + ox] = best;
-        if (ac) ac[oy * Wo + ox] = static_cast<std::int32_t>(bi);
+        yr[ox] = h0[ox];
+        ri[ox] = base0 + c0[ox];
+      }
+      for (index_t iy = y0 + 1; iy < y1; ++iy) {
+        const T* hr = hval.data() + iy * Wo;
+        const std::int32_t* cr = hcol.data() + iy * Wo;
+        const auto base = static_cast<std::int32_t>(iy * W);
+        for (index_t ox = 0; ox < Wo; ++ox) {
+          const T v = hr[ox];
+          const bool take = v > yr[ox] || v != v;
+          yr[ox] = take ? v : yr[ox];
+          ri[ox] = take ? base + cr[ox] : ri[ox];
+        }
       }
     }
   });

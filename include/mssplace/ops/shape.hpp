@@ -205,20 +205,38 @@ Var<T> transpose(const Var<T>& x, int d0, int d1) {
   for (int i = a + 1; i < b; ++i) B *= s[i];
   for (int i = b + 1; i < s.rank(); ++i) C *= s[i];
   const index_t n0 = s[a], n1 = s[b];
-  // dir > 0: dst(out layout) = src(x layout); dir < 0: dst(x layout) += src(out layout).
+  // accumulate = false: dst (out layout) = src (x layout); true: dst (x layout) += src (out layout).
+  // C = 1 (swapping the last dim) moves single elements: 32 x 32 tiles keep both sides in cache.
   auto kernel = [A, B, C, n0, n1](const T* src, T* dst, bool accumulate) {
-    parallel_for(0, A * n0, [&](index_t ai) {
-      const index_t aa = ai / n0, i = ai % n0;
-      for (index_t bb = 0; bb < B; ++bb)
-        for (index_t j = 0; j < n1; ++j) {
-          const index_t xi = (((aa * n0 + i) * B + bb) * n1 + j) * C;  // x[a, i, b, j, :]
-          const index_t yi = (((aa * n1 + j) * B + bb) * n0 + i) * C;  // out[a, j, b, i, :]
-          if (!accumulate)
-            for (index_t c = 0; c < C; ++c) dst[yi + c] = src[xi + c];
-          else
-            for (index_t c = 0; c < C; ++c) dst[xi + c] += src[yi + c];
+    constexpr index_t ts = 32;
+    const index_t tiles = (n0 + ts - 1) / ts;
+    const index_t min_par = A * n0 * B * n1 * C >= (1 << 15) ? 2 : A * B * tiles + 1;
+    parallel_for(0, A * B * tiles, [&](index_t job) {
+      const index_t it = job % tiles, bb = (job / tiles) % B, aa = job / (tiles * B);
+      const index_t i_hi = std::min(n0, (it + 1) * ts);
+      const index_t xs = C, ys = B * n0 * C;  // steps of j in x and in out
+      for (index_t jt = 0; jt < n1; jt += ts) {
+        const index_t j_hi = std::min(n1, jt + ts);
+        for (index_t i = it * ts; i < i_hi; ++i) {
+          const index_t x0 = ((aa * n0 + i) * B + bb) * n1 * C;  // x[a, i, b, 0, :]
+          const index_t y0 = ((aa * n1) * B + bb) * n0 * C + i * C;  // out[a, 0, b, i, :]
+          if (C == 1) {
+            if (!accumulate)
+              for (index_t j = jt; j < j_hi; ++j) dst[y0 + j * ys] = src[x0 + j];
+            else
+              for (index_t j = jt; j < j_hi; ++j) dst[x0 + j] += src[y0 + j * ys];
+          } else {
+            for (index_t j = jt; j < j_hi; ++j) {
+              const index_t xi = x0 + j * xs, yi = y0 + j * ys;
+              if (!accumulate)
+                std::memcpy(dst + yi, src + xi, static_cast<std::size_t>(C) * sizeof(T));
+              else
+                for (index_t c = 0; c < C; ++c) dst[xi + c] += src[yi + c];
+            }
+          }
         }
-    }, A * n0 * B * n1 * C >= (1 << 15) ? 2 : A * n0 + 1);
+      }
+    }, min_par);
   };
   Tensor<T> out = Tensor<T>::empty(os);
   kernel(x.value().data(), out.data(), false);

@@ -23,38 +23,55 @@ Var<T> softmax(const Var<T>& x, int dim = -1) {
   Tensor<T> out = Tensor<T>::empty(s);
   const T* xp = x.value().data();
   T* yp = out.data();
-  const index_t n = ax.n, inner = ax.inner;
-  // One lane = the n elements (o, :, i), stride inner.
-  parallel_for(0, ax.outer * inner, [&](index_t lane) {
-    const index_t base = (lane / inner) * n * inner + lane % inner;
-    T m = xp[base];
-    for (index_t k = 1; k < n; ++k) m = std::max(m, xp[base + k * inner]);
-    T z = 0;
-    for (index_t k = 0; k < n; ++k) {
-      const T e = std::exp(xp[base + k * inner] - m);
-      yp[base + k * inner] = e;
-      z += e;
+  const index_t outer = ax.outer, n = ax.n, inner = ax.inner;
+  const index_t min_par = outer * n * inner >= (1 << 14) ? 2 : outer + 1;
+  using CA = Eigen::Map<const Eigen::Array<T, Eigen::Dynamic, 1>>;  // unaligned slices
+  using A = Eigen::Map<Eigen::Array<T, Eigen::Dynamic, 1>>;
+  // Block o is [n, inner]: row k = the inner-vector (o, k, :). Rows are processed as vectors,
+  // so inner = 1 (the softmax over a contiguous last dim) and inner > 1 share one code path.
+  parallel_for(0, outer, [&](index_t o) {
+    const T* xb = xp + o * n * inner;
+    T* yb = yp + o * n * inner;
+    if (inner == 1) {
+      const CA xa(xb, n);
+      A ya(yb, n);
+      ya = (xa - xa.maxCoeff()).exp();
+      ya *= T(1) / ya.sum();
+      return;
     }
-    const T inv = T(1) / z;
-    for (index_t k = 0; k < n; ++k) yp[base + k * inner] *= inv;
-  }, ax.outer * inner * n >= (1 << 14) ? 2 : ax.outer * inner + 1);
+    Eigen::Array<T, Eigen::Dynamic, 1> m = CA(xb, inner), z = Eigen::Array<T, Eigen::Dynamic, 1>::Zero(inner);
+    for (index_t k = 1; k < n; ++k) m = m.max(CA(xb + k * inner, inner));
+    for (index_t k = 0; k < n; ++k) {
+      A yk(yb + k * inner, inner);
+      yk = (CA(xb + k * inner, inner) - m).exp();
+      z += yk;
+    }
+    z = z.inverse();
+    for (index_t k = 0; k < n; ++k) A(yb + k * inner, inner) *= z;
+  }, min_par);
   const Tensor<T> yv = out;  // shallow: outputs are not modified after recording
   auto& ctx = x.context();
-  return ctx.record("softmax", std::move(out), {x}, [x, yv, n, inner, outer = ax.outer](Context<T>& c,
-                                                                                          const Tensor<T>& g) {
+  return ctx.record("softmax", std::move(out), {x}, [x, yv, outer, n, inner, min_par](Context<T>& c,
+                                                                                     const Tensor<T>& g) {
     if (auto* gx = c.grad_sink(x)) {
       const T* yp = yv.data();
       const T* gp = g.data();
       T* dp = gx->data();
-      parallel_for(0, outer * inner, [&](index_t lane) {
-        const index_t base = (lane / inner) * n * inner + lane % inner;
-        T dot = 0;
-        for (index_t k = 0; k < n; ++k) dot += gp[base + k * inner] * yp[base + k * inner];
+      parallel_for(0, outer, [&](index_t o) {
+        const index_t base = o * n * inner;
+        if (inner == 1) {
+          const CA ya(yp + base, n), ga(gp + base, n);
+          const T dot = (ga * ya).sum();
+          A(dp + base, n) += ya * (ga - dot);
+          return;
+        }
+        Eigen::Array<T, Eigen::Dynamic, 1> dot = Eigen::Array<T, Eigen::Dynamic, 1>::Zero(inner);
+        for (index_t k = 0; k < n; ++k) dot += CA(gp + base + k * inner, inner) * CA(yp + base + k * inner, inner);
         for (index_t k = 0; k < n; ++k) {
           const index_t e = base + k * inner;
-          dp[e] += yp[e] * (gp[e] - dot);
+          A(dp + e, inner) += CA(yp + e, inner) * (CA(gp + e, inner) - dot);
         }
-      }, outer * inner * n >= (1 << 14) ? 2 : outer * inner + 1);
+      }, min_par);
     }
   });
 }

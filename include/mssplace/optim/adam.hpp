@@ -6,12 +6,14 @@
 //   w -= lr / (1 - b1^t) * m / (sqrt(v) / sqrt(1 - b2^t) + eps)
 // State (step, exp_avg, exp_avg_sq) is kept in visit_parameters order and
 // exposed by name through visit_state for checkpoints.
+#include <algorithm>
 #include <cmath>
 #include <string>
 #include <string_view>
 #include <vector>
 
 #include "mssplace/core/error.hpp"
+#include "mssplace/core/parallel.hpp"
 #include "mssplace/optim/param_list.hpp"
 
 namespace mssplace::optim {
@@ -51,16 +53,26 @@ class Adam {
       Param<T>& p = *params_[i].param;
       if (!p.grad.defined()) continue;
       check_shape("Adam", params_[i].name.c_str(), p.grad.shape(), p.value.shape());
-      auto w = p.value.array();
-      auto m = exp_avg_[i].array();
-      auto v = exp_avg_sq_[i].array();
-      const auto g = p.grad.array();
-      for (index_t j = 0; j < p.value.numel(); ++j) {
-        const T gj = wd != T(0) ? g[j] + wd * w[j] : g[j];
-        m[j] = b1 * m[j] + (T(1) - b1) * gj;
-        v[j] = b2 * v[j] + (T(1) - b2) * gj * gj;
-        w[j] -= step_size * m[j] / (std::sqrt(v[j]) / bc2s + eps);
-      }
+      T* w = p.value.data();
+      T* m = exp_avg_[i].data();
+      T* v = exp_avg_sq_[i].data();
+      const T* g = p.grad.data();
+      const index_t n = p.value.numel();
+      constexpr index_t chunk = 1 << 15;
+      parallel_for(0, (n + chunk - 1) / chunk, [&](index_t c) {
+        const index_t lo = c * chunk, len = std::min(chunk, n - lo);
+        using A = Eigen::Map<Eigen::Array<T, Eigen::Dynamic, 1>>;
+        A wa(w + lo, len), ma(m + lo, len), va(v + lo, len);
+        Eigen::Map<const Eigen::Array<T, Eigen::Dynamic, 1>> ga(g + lo, len);
+        if (wd != T(0)) {
+          ma = b1 * ma + (T(1) - b1) * (ga + wd * wa);
+          va = b2 * va + (T(1) - b2) * (ga + wd * wa).square();
+        } else {
+          ma = b1 * ma + (T(1) - b1) * ga;
+          va = b2 * va + (T(1) - b2) * ga.square();
+        }
+        wa -= step_size * ma / (va.sqrt() / bc2s + eps);
+      });
     }
   }
 

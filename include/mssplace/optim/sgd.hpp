@@ -5,11 +5,13 @@
 //   otherwise:     buf = g (first step) or momentum buf + (1 - dampening) g;
 //                  d = nesterov ? g + momentum buf : buf;  w -= lr d
 // Buffers are skipped. Momentum buffers are exposed by name via visit_state.
+#include <algorithm>
 #include <string>
 #include <string_view>
 #include <vector>
 
 #include "mssplace/core/error.hpp"
+#include "mssplace/core/parallel.hpp"
 #include "mssplace/optim/param_list.hpp"
 
 namespace mssplace::optim {
@@ -31,7 +33,8 @@ class SGD {
                    o.momentum, " and weight_decay ", o.weight_decay, " must be non-negative");
     MSSPLACE_CHECK(!o.nesterov || (o.momentum > 0 && o.dampening == 0), ValueError,
                    "SGD: nesterov needs momentum > 0 and dampening 0");
-    momentum_buffer_.resize(params_.size());
+    if (o.momentum != 0)
+      for (auto& p : params_) momentum_buffer_.push_back(Tensor<T>(p.param->shape()));
   }
 
   void step() {
@@ -41,21 +44,23 @@ class SGD {
       Param<T>& p = *params_[i].param;
       if (!p.grad.defined()) continue;
       check_shape("SGD", params_[i].name.c_str(), p.grad.shape(), p.value.shape());
-      Tensor<T> d = p.grad.clone();
-      if (wd != T(0)) d.array() += wd * p.value.array();
-      if (mom != T(0)) {
-        Tensor<T>& buf = momentum_buffer_[i];
-        if (!buf.defined()) {
-          buf = d.clone();
-        } else {
-          buf.array() = mom * buf.array() + (T(1) - damp) * d.array();
+      T* w = p.value.data();
+      const T* g = p.grad.data();
+      const index_t n = p.value.numel();
+      T* buf = mom != T(0) ? momentum_buffer_[i].data() : nullptr;
+      const bool first = step_ == 1;  // torch: buf = d when the buffer is created
+      constexpr index_t chunk = 1 << 15;
+      parallel_for(0, (n + chunk - 1) / chunk, [&](index_t c) {
+        const index_t lo = c * chunk, hi = std::min(n, lo + chunk);
+        for (index_t j = lo; j < hi; ++j) {
+          T d = g[j] + wd * w[j];
+          if (buf) {
+            buf[j] = first ? d : mom * buf[j] + (T(1) - damp) * d;
+            d = opt_.nesterov ? d + mom * buf[j] : buf[j];
+          }
+          w[j] -= lr * d;
         }
-        if (opt_.nesterov)
-          d.array() += mom * buf.array();
-        else
-          d = buf;
-      }
-      p.value.array() -= lr * d.array();
+      });
     }
   }
 
@@ -69,11 +74,14 @@ class SGD {
   long step_count() const { return step_; }
   const std::vector<NamedParam<T>>& parameters() const { return params_; }
 
-  /// v("<param>.momentum_buffer", Tensor&) for every buffer created so far.
+  void set_step_count(long s) { step_ = s; }
+
+  /// v("<param>.momentum_buffer", Tensor&) per parameter when momentum != 0 (restore them together
+  /// with set_step_count: the first step initialises the buffers).
   template <class V>
   void visit_state(V&& v) {
-    for (std::size_t i = 0; i < params_.size(); ++i)
-      if (momentum_buffer_[i].defined()) v(std::string_view(params_[i].name + ".momentum_buffer"), momentum_buffer_[i]);
+    for (std::size_t i = 0; i < momentum_buffer_.size(); ++i)
+      v(std::string_view(params_[i].name + ".momentum_buffer"), momentum_buffer_[i]);
   }
 
  private:

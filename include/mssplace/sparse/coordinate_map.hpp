@@ -60,7 +60,7 @@ class CoordinateMap {
 
   /// Inserts key if absent; returns its row and whether it was new.
   std::pair<std::int32_t, bool> insert(const std::int32_t* key) {
-    if (static_cast<std::size_t>(size() + 1) * 2 > slots_.size()) rehash(capacity_for(size() + 1));
+    if (static_cast<std::size_t>(size() + 1) * 4 > slots_.size()) rehash(capacity_for(size() + 1));
     std::size_t i = hash(key) & mask_;
     for (;;) {
       Slot& s = slots_[i];
@@ -89,8 +89,8 @@ class CoordinateMap {
     std::int32_t row = -1;
   };
   static std::size_t capacity_for(index_t n) {
-    std::size_t c = 16;
-    while (c < static_cast<std::size_t>(n) * 2) c *= 2;
+    std::size_t c = 16;  // load factor <= 1/4: a miss ends after ~1.4 probes
+    while (c < static_cast<std::size_t>(n) * 4) c *= 2;
     return c;
   }
   static bool equal(const std::int32_t* a, const std::int32_t* b) {

@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "mssplace/core/parallel.hpp"
+#include "mssplace/ops/gemm.hpp"
 #include "mssplace/ops/linear.hpp"
 #include "mssplace/sparse/sparse_tensor.hpp"
 
@@ -29,11 +30,6 @@ struct ConvOptions {
 };
 
 namespace detail {
-
-template <class T>
-using CMap = Eigen::Map<const RowMatrix<T>>;
-template <class T>
-using MMap = Eigen::Map<RowMatrix<T>>;
 
 /// Kernel indices per bin: largest pair count first, each onto the least-loaded bin.
 inline std::vector<std::vector<int>> balance(const KernelMap& km, int bins) {
@@ -58,6 +54,12 @@ inline int conv_bins(const KernelMap& km, index_t cin, index_t cout) {
   return std::max(1, std::min(num_threads(), km.volume));
 }
 
+/// A short row copy the compiler vectorises inline (memmove's call overhead dominates 64-float rows).
+template <class T>
+inline void copy_row(const T* __restrict src, T* __restrict dst, index_t n) {
+  for (index_t j = 0; j < n; ++j) dst[j] = src[j];
+}
+
 /// Y[dst rows] += (X[src rows] W) for the pairs of one kernel index; scratch holds 2 gathered blocks.
 template <class T>
 void gemm_pairs(const T* X, index_t cx, const T* Wk, bool transpose_w, index_t cy, T* Y, const std::int32_t* src,
@@ -65,13 +67,9 @@ void gemm_pairs(const T* X, index_t cx, const T* Wk, bool transpose_w, index_t c
   scratch.resize(static_cast<std::size_t>(n * (cx + cy)));
   T* g = scratch.data();
   T* p = g + n * cx;
-  for (index_t i = 0; i < n; ++i) std::copy_n(X + index_t(src[i]) * cx, cx, g + i * cx);
-  CMap<T> G(g, n, cx);
-  MMap<T> P(p, n, cy);
-  if (!transpose_w)
-    P.noalias() = G * CMap<T>(Wk, cx, cy);
-  else
-    P.noalias() = G * CMap<T>(Wk, cy, cx).transpose();
+  for (index_t i = 0; i < n; ++i) copy_row(X + index_t(src[i]) * cx, g + i * cx, cx);
+  // P = G W_k (W_k stored [cx, cy]) or G W_k^T (W_k stored [cy, cx]).
+  ops::detail::gemm<T>(false, transpose_w, n, cy, cx, T(1), g, cx, Wk, transpose_w ? cx : cy, T(0), p, cy);
   for (index_t i = 0; i < n; ++i) {
     T* y = Y + index_t(dst[i]) * cy;
     const T* q = p + i * cy;
@@ -91,20 +89,15 @@ void conv_accumulate(const KernelMap& km, const T* X, index_t cx, const T* W, bo
   for (int b = 1; b < nb; ++b)
     if (!direct) buf[static_cast<std::size_t>(b)] = Tensor<T>(Shape{n_dst, cy});
   parallel_chunks(nb, [&](int, std::int64_t lo, std::int64_t hi) {
-    std::vector<T> scratch;
+    static thread_local std::vector<T> scratch;  // reused across calls: no page faults
     for (std::int64_t b = lo; b < hi; ++b) {
       T* Y = (b == 0 || direct) ? out.data() : buf[static_cast<std::size_t>(b)].data();
       for (int k : bins[static_cast<std::size_t>(b)]) {
         const T* Wk = W + index_t(k) * cx * cy;
         const std::int32_t* src = backward ? km.out(k) : km.in(k);
         const std::int32_t* dst = backward ? km.in(k) : km.out(k);
-        if (k == km.identity_k) {
-          MMap<T> Ym(Y, n_dst, cy);
-          CMap<T> Xm(X, n_dst, cx);
-          if (!backward)
-            Ym.noalias() += Xm * CMap<T>(Wk, cx, cy);
-          else
-            Ym.noalias() += Xm * CMap<T>(Wk, cy, cx).transpose();
+        if (k == km.identity_k) {  // Y += X W_k on the whole matrix (stride-1 centre)
+          ops::detail::gemm<T>(false, backward, n_dst, cy, cx, T(1), X, cx, Wk, backward ? cx : cy, T(1), Y, cy);
         } else {
           gemm_pairs(X, cx, Wk, backward, cy, Y, src, dst, km.pairs(k), scratch);
         }
@@ -129,12 +122,12 @@ void conv_weight_grad(const KernelMap& km, const T* X, index_t cin, const T* G, 
   const int nb = conv_bins(km, cin, cout);
   const auto bins = balance(km, nb);
   parallel_chunks(nb, [&](int, std::int64_t lo, std::int64_t hi) {
-    std::vector<T> scratch;
+    static thread_local std::vector<T> scratch;  // reused across calls: no page faults
     for (std::int64_t b = lo; b < hi; ++b)
       for (int k : bins[static_cast<std::size_t>(b)]) {
-        MMap<T> dWk(dW + index_t(k) * cin * cout, cin, cout);
-        if (k == km.identity_k) {
-          dWk.noalias() += CMap<T>(X, km.n_in, cin).transpose() * CMap<T>(G, km.n_out, cout);
+        T* dWk = dW + index_t(k) * cin * cout;
+        if (k == km.identity_k) {  // dW_k += X^T G
+          ops::detail::gemm<T>(true, false, cin, cout, km.n_in, T(1), X, cin, G, cout, T(1), dWk, cout);
           continue;
         }
         const index_t n = km.pairs(k);
@@ -144,10 +137,10 @@ void conv_weight_grad(const KernelMap& km, const T* X, index_t cin, const T* G, 
         const std::int32_t* in = km.in(k);
         const std::int32_t* out = km.out(k);
         for (index_t i = 0; i < n; ++i) {
-          std::copy_n(X + index_t(in[i]) * cin, cin, xg + i * cin);
-          std::copy_n(G + index_t(out[i]) * cout, cout, gg + i * cout);
+          copy_row(X + index_t(in[i]) * cin, xg + i * cin, cin);
+          copy_row(G + index_t(out[i]) * cout, gg + i * cout, cout);
         }
-        dWk.noalias() += CMap<T>(xg, n, cin).transpose() * CMap<T>(gg, n, cout);
+        ops::detail::gemm<T>(true, false, cin, cout, n, T(1), xg, cin, gg, cout, T(1), dWk, cout);
       }
   });
 }
@@ -172,10 +165,12 @@ void check_weight(const char* op, const SparseTensor<D, T>& x, const Var<T>& w, 
   const index_t V = kernel_volume(kernel, D);
   const bool ok = V == 1 ? (w.shape().rank() == 2 && w.dim(0) == x.channels())
                          : (w.shape().rank() == 3 && w.dim(0) == V && w.dim(1) == x.channels());
-  MSSPLACE_CHECK(ok, ShapeError, op, ": kernel has shape ", w.shape().str(), ", expected ",
-                 V == 1 ? "[" + std::to_string(x.channels()) + ", Cout]"
-                        : "[" + std::to_string(V) + ", " + std::to_string(x.channels()) + ", Cout]",
-                 " for kernel size ", kernel, " and ", x.channels(), " input channels");
+  if (ok) return;
+  if (V == 1)
+    fail<ShapeError>(op, ": kernel has shape ", w.shape().str(), ", expected [", x.channels(),
+                     ", Cout] for kernel size 1 and ", x.channels(), " input channels");
+  fail<ShapeError>(op, ": kernel has shape ", w.shape().str(), ", expected [", V, ", ", x.channels(),
+                   ", Cout] for kernel size ", kernel, " and ", x.channels(), " input channels");
 }
 
 }  // namespace detail

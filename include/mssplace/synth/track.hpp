@@ -122,19 +122,25 @@ inline VehiclePose route_at(const World& w, float s) {
   const std::size_t n = r.size();
   s = std::fmod(s, w.route_length);
   if (s < 0) s += w.route_length;
-  std::vector<float> starts(n + 1, 0), heads(n, 0);
-  for (std::size_t k = 0; k < n; ++k) {
+  auto head = [&](std::size_t k) {
+    const auto& a = r[k % n];
+    const auto& b = r[(k + 1) % n];
+    return std::atan2(b[1] - a[1], b[0] - a[0]);
+  };
+  // segment k holding s, and its start (arc length)
+  std::size_t k = 0;
+  float start = 0, len = 0;
+  for (; k < n; ++k) {
     const auto& a = r[k];
     const auto& b = r[(k + 1) % n];
-    starts[k + 1] = starts[k] + std::hypot(b[0] - a[0], b[1] - a[1]);
-    heads[k] = std::atan2(b[1] - a[1], b[0] - a[0]);
+    len = std::hypot(b[0] - a[0], b[1] - a[1]);
+    if (s < start + len || k + 1 == n) break;
+    start += len;
   }
-  std::size_t k = 0;
-  while (k + 1 < n && starts[k + 1] <= s) ++k;
   const auto& a = r[k];
   const auto& b = r[(k + 1) % n];
-  const float len = starts[k + 1] - starts[k], f = (s - starts[k]) / len;
-  VehiclePose p{a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1]), heads[k]};
+  const float f = len > 0 ? (s - start) / len : 0.0f;
+  VehiclePose p{a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1]), head(k)};
   constexpr float blend = 6.0f;
   auto mix = [](float h0, float h1, float t) {
     float d = h1 - h0;
@@ -142,9 +148,9 @@ inline VehiclePose route_at(const World& w, float s) {
     while (d < -static_cast<float>(M_PI)) d += static_cast<float>(2 * M_PI);
     return h0 + d * t;
   };
-  const float into = s - starts[k], left = starts[k + 1] - s;
-  if (left < blend) p.heading = mix(heads[k], heads[(k + 1) % n], 0.5f * (1 - left / blend));
-  else if (into < blend) p.heading = mix(heads[(k + n - 1) % n], heads[k], 0.5f + 0.5f * into / blend);
+  const float into = s - start, left = start + len - s;
+  if (left < blend) p.heading = mix(head(k), head(k + 1), 0.5f * (1 - left / blend));
+  else if (into < blend) p.heading = mix(head(k + n - 1), head(k), 0.5f + 0.5f * into / blend);
   return p;
 }
 

@@ -49,8 +49,29 @@ struct SparseMatrix {
 /// word characters, in order of appearance (UTF-8 strings).
 inline std::vector<std::string> tokenize(std::string_view doc, Utf8Errors errors = Utf8Errors::strict,
                                          std::string_view where = "description") {
-  const std::u32string s = lower(decode_utf8(doc, errors, where));
   std::vector<std::string> out;
+  if (std::all_of(doc.begin(), doc.end(), [](char c) { return static_cast<unsigned char>(c) < 0x80; })) {
+    // ASCII fast path (same rules: [A-Za-z0-9_] are the word characters, A-Z lowercased).
+    auto word = [](char c) { return is_word_char(static_cast<unsigned char>(c)); };
+    std::size_t i = 0;
+    while (i < doc.size()) {
+      if (!word(doc[i])) {
+        ++i;
+        continue;
+      }
+      std::size_t j = i;
+      while (j < doc.size() && word(doc[j])) ++j;
+      if (j - i >= 2) {
+        std::string w(doc.substr(i, j - i));
+        for (char& c : w)
+          if (c >= 'A' && c <= 'Z') c = static_cast<char>(c + 32);
+        out.push_back(std::move(w));
+      }
+      i = j;
+    }
+    return out;
+  }
+  const std::u32string s = lower(decode_utf8(doc, errors, where));
   const std::size_t n = s.size();
   std::size_t i = 0;
   while (i < n) {

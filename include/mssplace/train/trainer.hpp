@@ -26,6 +26,7 @@
 
 #include "mssplace/io/state_dict.hpp"
 #include "mssplace/loss/triplet_margin.hpp"
+#include "mssplace/mining/miner_concept.hpp"
 #include "mssplace/train/batch_sampler.hpp"
 #include "mssplace/train/batch_size.hpp"
 #include "mssplace/train/optimizer_concept.hpp"
@@ -75,11 +76,11 @@ inline std::uint64_t mix_seed(std::uint64_t a, std::uint64_t b, std::uint64_t c 
   return x ^ (x >> 29);
 }
 
-template <class Model, Optimizer Opt, BatchSizePolicy BS = DynamicBatchSize, class Miner = BatchHardMiner,
-          class Loss = TripletMarginLoss<>>
+template <class Model, Optimizer Opt, BatchSizePolicy BS = DynamicBatchSize, Miner MinerT = BatchHardMiner,
+          TripletLoss Loss = TripletMarginLoss<>>
 class Trainer {
  public:
-  Trainer(Model& model, Opt& opt, BS bs = {}, Miner miner = {}, Loss loss = {}, TrainerOptions o = {})
+  Trainer(Model& model, Opt& opt, BS bs = {}, MinerT miner = {}, Loss loss = {}, TrainerOptions o = {})
       : model_(model), opt_(opt), bs_policy_(bs), miner_(miner), loss_(loss), o_(o), base_lr_(opt.lr()) {
     batch_size_ = bs_policy_.initial();
   }
@@ -229,7 +230,7 @@ class Trainer {
   Model& model_;
   Opt& opt_;
   BS bs_policy_;
-  Miner miner_;
+  MinerT miner_;
   Loss loss_;
   TrainerOptions o_;
   double base_lr_;

@@ -210,6 +210,11 @@ inline Image line_plot(const std::vector<Series>& series, const PlotOptions& o =
     const auto s = detail::tick_label(v, xstep);
     img.text(x - Image::text_width(s) / 2, B + 12, s, dark);
   }
+  if (const double first = std::ceil(x0 / xstep - 1e-9) * xstep; first - x0 > 0.3 * xstep) {
+    const auto s = detail::tick_label(x0, xstep >= 1 ? 1 : xstep);  // label the start too (N = 1)
+    img.line(px(x0), B, px(x0), B + 6, black);
+    img.text(px(x0) - Image::text_width(s) / 2, B + 12, s, dark);
+  }
   img.rect(L, T, R, B, black);
   if (!o.title.empty()) img.text((L + R - Image::text_width(o.title, 3)) / 2, 15, o.title, black, 3);
   if (!o.x_label.empty()) img.text((L + R - Image::text_width(o.x_label)) / 2, B + 38, o.x_label, black);

@@ -1,0 +1,172 @@
+// mssplace demo: the paper's ablation on the synthetic world, end to end:
+// generate the `small` world, train each unimodal branch (L, I(F), I(A), S(A),
+// T(A)), concatenate their descriptors into the late-fusion variants, evaluate
+// everything with the OpenPlaceRecognition protocol, print the table, write
+// OUT/results.json, OUT/recall_curves.png and per-row curves, and the
+// late-fusion checkpoints (OUT/checkpoints/*.safetensors) for `mssplace infer`.
+#include <chrono>
+#include <filesystem>
+#include <mssplace/core/parallel.hpp>
+#include <mssplace/data/cameras.hpp>
+#include <mssplace/synth/generate.hpp>
+#include <mssplace/train/unimodal.hpp>
+#include <mssplace/viz/plot.hpp>
+
+#include "command.hpp"
+
+namespace {
+
+using namespace mssplace;
+
+struct Args {
+  std::string out = "demo_out", preset = "small";
+  unsigned long long seed = 1;
+  int threads = 0;
+  double epoch_scale = 1.0;
+  bool regenerate = false, quiet = false;
+};
+
+struct Branch {
+  std::string name;
+  Modality modality;
+  std::string cameras;
+  int epochs;
+};
+
+struct Row {
+  std::string name;
+  std::vector<std::string> parts;  // branch names, concatenated in MSSPlace order
+};
+
+Tensor<float> concat_cols(const std::vector<const Tensor<float>*>& ts) {
+  index_t n = ts[0]->dim(0), d = 0;
+  for (auto* t : ts) d += t->dim(1);
+  Tensor<float> out = Tensor<float>::empty({n, d});
+  for (index_t i = 0; i < n; ++i) {
+    index_t o = 0;
+    for (auto* t : ts) {
+      std::copy_n(t->data() + i * t->dim(1), t->dim(1), out.data() + i * d + o);
+      o += t->dim(1);
+    }
+  }
+  return out;
+}
+
+void run(const Args& a) {
+  namespace fs = std::filesystem;
+  if (a.threads > 0) set_num_threads(a.threads);
+  const auto t0 = std::chrono::steady_clock::now();
+  fs::create_directories(a.out);
+  const std::string world = a.out + "/world";
+  if (a.regenerate || !fs::exists(world + "/test.csv")) {
+    std::printf("== generating the '%s' synthetic world into %s\n", a.preset.c_str(), world.c_str());
+    auto st = synth::generate_dataset(world, synth::preset_config(a.preset), a.seed, true);
+    (void)st;
+  } else {
+    std::printf("== reusing the synthetic world in %s (--regenerate to make it again)\n", world.c_str());
+  }
+  auto ep = [&](int e) { return std::max(1, static_cast<int>(e * a.epoch_scale + 0.5)); };
+  const std::vector<Branch> branches{{"L", Modality::lidar, "F", ep(12)},
+                                     {"I(F)", Modality::image, "F", ep(12)},
+                                     {"I(A)", Modality::image, "A", ep(12)},
+                                     {"S(A)", Modality::semantic, "A", ep(12)},
+                                     {"T(A)", Modality::text, "A", ep(30)}};
+  std::map<std::string, Tensor<float>> desc;
+  std::map<std::string, std::string> weights;
+  data::PlaceDataset test_meta = data::open_oxford(world, {.subset = "test", .cameras = {}, .clouds = false, .images = false}, 0);
+  const auto places = detail::places_of(test_meta);
+  for (const auto& b : branches) {
+    UnimodalConfig c;
+    c.modality = b.modality;
+    c.root = world;
+    c.cameras = data::camera_set(b.cameras, data::DatasetKind::oxford);
+    c.epochs = b.epochs;
+    c.milestones = {std::max(1, b.epochs * 3 / 4)};
+    c.seed = a.seed + 17;
+    c.out_dir = a.out + "/" + b.name;
+    c.progress = !a.quiet;
+    std::printf("== training %s (%s, cameras %s, %d epochs)\n", b.name.c_str(), modality_name(b.modality),
+                b.cameras.c_str(), b.epochs);
+    auto r = train_unimodal(c);
+    std::printf("   best test AR@1 during training: %.4f\n", r.best_val_ar_at_1);
+    // descriptors of the test split with the best checkpoint
+    Rng rng(0);
+    UnimodalModel model(b.modality, c.cameras, c.voxel, rng);
+    io::load_state_dict(model, r.best_weights);
+    if (b.modality == Modality::text) model.tfidf() = text::TfidfPca::load(c.out_dir + "/tfidf.safetensors");
+    const auto test_ds = data::open_oxford(world, dataset_options(c, "test"), 0);
+    desc[b.name] = describe(model, test_ds, c.cameras);
+    weights[b.name] = r.best_weights;
+  }
+  // the paper's rows; concatenation order image | semantic | cloud | text (LateFusionModel)
+  const std::vector<Row> rows{{"L", {"L"}},
+                              {"I(F)", {"I(F)"}},
+                              {"I(A)", {"I(A)"}},
+                              {"S(A)", {"S(A)"}},
+                              {"T(A)", {"T(A)"}},
+                              {"L+I(F)", {"I(F)", "L"}},
+                              {"L+I(A)", {"I(A)", "L"}},
+                              {"L+I(A)+S(A)", {"I(A)", "S(A)", "L"}},
+                              {"L+I(A)+T(A)", {"I(A)", "L", "T(A)"}},
+                              {"L+I(A)+S(A)+T(A)", {"I(A)", "S(A)", "L", "T(A)"}}};
+  nlohmann::ordered_json results = nlohmann::ordered_json::array();
+  std::vector<viz::Series> curves;
+  std::printf("\n%-20s %6s %9s %9s\n", "model", "dim", "AR@1", "AR@1%");
+  std::printf("%-20s %6s %9s %9s\n", "--------------------", "------", "---------", "---------");
+  for (const auto& row : rows) {
+    std::vector<const Tensor<float>*> ts;
+    for (const auto& p : row.parts) ts.push_back(&desc.at(p));
+    const Tensor<float> d = ts.size() == 1 ? *ts[0] : concat_cols(ts);
+    const auto res = eval::evaluate(places, d);
+    std::printf("%-20s %6lld %8.2f%% %8.2f%%\n", row.name.c_str(), static_cast<long long>(d.dim(1)),
+                100 * res.ar_at(1), 100 * res.ar_at_1_percent);
+    results.push_back({{"name", row.name}, {"dim", d.dim(1)}, {"ar_at_1", res.ar_at(1)},
+                       {"ar_at_1_percent", res.ar_at_1_percent}, {"ar_at_n", res.ar_at_n}, {"num_pairs", res.num_pairs}});
+    viz::Series s;
+    s.label = row.name;
+    for (std::size_t n = 0; n < res.ar_at_n.size(); ++n) {
+      s.x.push_back(static_cast<double>(n + 1));
+      s.y.push_back(100 * res.ar_at_n[n]);
+    }
+    curves.push_back(s);
+  }
+  io::write_file_atomic(a.out + "/results.json", results.dump(2) + "\n");
+  viz::PlotOptions po;
+  po.title = "MSSPlace ablation on the synthetic world: AR@N";
+  po.x_label = "N";
+  po.y_label = "average recall (%)";
+  viz::line_plot(curves, po).save_png(a.out + "/recall_curves.png");
+  viz::line_plot({curves[0], curves[2], curves[6]}, po).save_png(a.out + "/recall_curves_L_I_LI.png");
+  // late-fusion checkpoints from the separately trained branches
+  fs::create_directories(a.out + "/checkpoints");
+  auto assemble = [&](const std::string& name, const std::vector<std::pair<std::string, std::string>>& parts) {
+    io::SafeTensors st;
+    for (const auto& [branch, prefix] : parts) {
+      const auto w = io::SafeTensors::load(weights.at(branch));
+      for (const auto& [k, e] : w.tensors) st.tensors[prefix + k] = e;
+    }
+    st.save(a.out + "/checkpoints/" + name + ".safetensors");
+  };
+  assemble("mssplace-li", {{"I(A)", "image_module."}, {"L", "cloud_module."}});
+  assemble("mssplace-lis", {{"I(A)", "image_module."}, {"S(A)", "semantic_module."}, {"L", "cloud_module."}});
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::printf("\nresults: %s/results.json, curves: %s/recall_curves.png, checkpoints: %s/checkpoints/ (%.1f min)\n",
+              a.out.c_str(), a.out.c_str(), a.out.c_str(), secs / 60);
+}
+
+mssplace::cli::Register reg{{"demo", "Synthetic world -> train every branch -> the paper's ablation table",
+                             [](CLI::App& app) {
+                               auto a = std::make_shared<Args>();
+                               app.add_option("--out,-o", a->out, "output folder")->capture_default_str();
+                               app.add_option("--preset", a->preset, "synthetic world preset (tiny, small, full)")
+                                   ->capture_default_str();
+                               app.add_option("--seed", a->seed, "seed")->capture_default_str();
+                               app.add_option("--epoch-scale", a->epoch_scale, "multiply every branch's epochs")
+                                   ->capture_default_str();
+                               app.add_option("--threads", a->threads, "threads (0 = OpenMP default)");
+                               app.add_flag("--regenerate", a->regenerate, "generate the world even if it exists");
+                               app.add_flag("--quiet,-q", a->quiet, "no progress bars");
+                               app.callback([a] { run(*a); });
+                             }}};
+
+}  // namespace

@@ -1,0 +1,296 @@
+#pragma once
+// Unimodal training of one MSSPlace branch on an OpenPlaceRecognition-layout
+// dataset (reference §8.1: the paper trains each branch alone and
+// concatenates them afterwards). Modalities:
+//   lidar    MinkLoc3Dv2 on quantised clouds (voxel 0.01 for Oxford-like [-1, 1] clouds)
+//   image    ResNet18 trunk + lateral 1x1 + GeM, cameras summed (ImageModel)
+//   semantic the same on one-channel masks (SemanticModel)
+//   text     TF-IDF + PCA (fitted on the training descriptions, 128 components) then the
+//            128 -> 128 -> 128 MLP per camera, summed (TextTfidf)
+// Per epoch the descriptors of the validation split are computed and AR@1 is
+// evaluated with the OpenPlaceRecognition protocol (eval/recall.hpp); best and
+// last checkpoints go to out_dir (weights with PyTorch names; the text branch
+// also writes out_dir/tfidf.safetensors).
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "mssplace/data/augment_cloud.hpp"
+#include "mssplace/data/augment_image.hpp"
+#include "mssplace/data/oxford.hpp"
+#include "mssplace/eval/recall.hpp"
+#include "mssplace/models/image_branch.hpp"
+#include "mssplace/models/minkloc3d.hpp"
+#include "mssplace/models/text_model.hpp"
+#include "mssplace/optim/adam.hpp"
+#include "mssplace/sparse/quantize.hpp"
+#include "mssplace/sparse/sparse_tensor.hpp"
+#include "mssplace/text/tfidf_pca.hpp"
+#include "mssplace/train/trainer.hpp"
+
+namespace mssplace {
+
+enum class Modality { lidar, image, semantic, text };
+
+inline Modality parse_modality(const std::string& s) {
+  if (s == "lidar" || s == "cloud") return Modality::lidar;
+  if (s == "image") return Modality::image;
+  if (s == "semantic") return Modality::semantic;
+  if (s == "text") return Modality::text;
+  fail<ValueError>("unknown modality '", s, "' (expected lidar, image, semantic or text)");
+}
+inline const char* modality_name(Modality m) {
+  switch (m) {
+    case Modality::lidar: return "lidar";
+    case Modality::image: return "image";
+    case Modality::semantic: return "semantic";
+    case Modality::text: return "text";
+  }
+  return "?";
+}
+
+struct UnimodalConfig {
+  Modality modality = Modality::lidar;
+  std::string root;                                ///< dataset root (train.csv, test.csv, tracks)
+  std::vector<std::string> cameras{"stereo_centre"};
+  std::string val_subset = "test";                 ///< split evaluated after every epoch (the reference selects on test)
+  double voxel = 0.01;
+  int epochs = 40;
+  std::vector<int> milestones{40, 60};
+  double lr = 1e-3, weight_decay = 1e-4;
+  index_t batch_size = 16, batch_limit = 128;
+  bool dynamic_batch = true;
+  bool augment = true;
+  std::uint64_t seed = 3121999;
+  std::string out_dir;
+  std::string init_weights;                        ///< image: trunk initialisation (e.g. converted ImageNet resnet18)
+  index_t text_components = 128;
+  index_t eval_batch = 32;
+  index_t max_batches_per_epoch = 0;
+  bool progress = true;
+  std::string resume;                              ///< checkpoint prefix (OUT/last) to continue from
+};
+
+struct UnimodalResult {
+  double best_val_ar_at_1 = -1;
+  int epochs = 0;
+  index_t dim = 0;
+  std::string best_weights, last_weights;
+  std::vector<EpochLog> history;
+};
+
+namespace detail {
+
+inline std::vector<Position> positions_of(const data::PlaceDataset& ds) {
+  const Tensor<double> u = ds.utms();
+  std::vector<Position> p;
+  for (index_t i = 0; i < ds.size(); ++i) p.push_back({u.at(i, 0), u.at(i, 1)});
+  return p;
+}
+inline std::vector<eval::Place> places_of(const data::PlaceDataset& ds) {
+  std::vector<eval::Place> out;
+  const Tensor<double> u = ds.utms();
+  for (index_t i = 0; i < ds.size(); ++i) {
+    const auto s = ds.row(i);
+    out.push_back({s.track, u.at(i, 0), u.at(i, 1), s.in_query});
+  }
+  return out;
+}
+
+// One batch of the chosen modality, augmented (train) or not (eval).
+inline data::PlaceBatch load_batch(const data::PlaceDataset& ds, Modality m, const std::vector<std::string>& cams,
+                                   const std::vector<index_t>& rows, Rng& rng, bool augment) {
+  std::vector<data::PlaceSample> samples;
+  samples.reserve(rows.size());
+  for (index_t i : rows) {
+    data::PlaceSample s;
+    s.index = i;
+    if (m == Modality::lidar) {
+      s.cloud = ds.load_cloud(i);
+      if (augment) data::augment_cloud(s.cloud, rng);
+    } else if (m == Modality::image) {
+      for (const auto& c : cams) {
+        auto img = ds.load_image(i, c);
+        if (augment) data::augment_image(img, rng);
+        s.images[c] = data::image_to_tensor(img);
+      }
+    } else if (m == Modality::semantic) {
+      for (const auto& c : cams) {
+        auto mask = ds.load_mask(i, c);
+        if (augment) data::augment_mask(mask, rng);
+        s.masks[c] = data::mask_to_tensor(mask);
+      }
+    } else {
+      s.texts = ds.get(i).texts;
+    }
+    samples.push_back(std::move(s));
+  }
+  auto b = data::collate(samples);
+  if (m == Modality::lidar && augment) data::augment_cloud_batch(b.clouds, rng);
+  return b;
+}
+
+}  // namespace detail
+
+/// A branch of one modality with its forward over a PlaceBatch (and, for text, the fitted TF-IDF+PCA).
+class UnimodalModel {
+ public:
+  UnimodalModel(Modality m, std::vector<std::string> cams, double voxel, Rng& rng) : m_(m), cams_(std::move(cams)), voxel_(voxel) {
+    switch (m) {
+      case Modality::lidar: cloud_ = std::make_unique<MinkLoc3Dv2<float>>(rng); break;
+      case Modality::image: image_ = std::make_unique<ImageModel<float>>(rng); break;
+      case Modality::semantic: semantic_ = std::make_unique<SemanticModel<float>>(rng); break;
+      case Modality::text: text_ = std::make_unique<TextTfidf<float>>(rng); break;
+    }
+  }
+  Modality modality() const { return m_; }
+  index_t dim() const { return m_ == Modality::text ? 128 : 256; }
+  text::TfidfPca& tfidf() { return tfidf_; }
+
+  Var<float> forward(Context<float>& ctx, const data::PlaceBatch& b) {
+    switch (m_) {
+      case Modality::lidar: {
+        std::vector<sparse::QuantizedCloud<3, float>> q;
+        for (std::size_t i = 0; i < b.clouds.size(); ++i)
+          q.push_back(sparse::quantize<3>(b.clouds[i], Tensor<float>::full({b.clouds[i].dim(0), 1}, 1.0f), voxel_,
+                                          static_cast<int>(i)));
+        auto [coords, feats] = sparse::collate(q);
+        return cloud_->forward(ctx, sparse::make_sparse<3>(ctx, coords, feats));
+      }
+      case Modality::image: return image_->forward(ctx, inputs(ctx, b.images));
+      case Modality::semantic: return semantic_->forward(ctx, inputs(ctx, b.masks));
+      case Modality::text: {
+        std::vector<Var<float>> xs;
+        for (const auto& c : cams_) xs.push_back(ctx.input(text_features(b.texts.at(c))));
+        return text_->forward(ctx, xs);
+      }
+    }
+    fail<Error>("UnimodalModel: bad modality");
+  }
+
+  /// [N, 128] TF-IDF + PCA features, zero-padded when fewer components could be fitted.
+  Tensor<float> text_features(const std::vector<std::string>& docs) const {
+    Tensor<float> y = tfidf_.transform_f32(docs);
+    if (y.dim(1) == 128) return y;
+    Tensor<float> out({y.dim(0), 128});
+    for (index_t i = 0; i < y.dim(0); ++i)
+      for (index_t k = 0; k < y.dim(1); ++k) out.at(i, k) = y.at(i, k);
+    return out;
+  }
+
+  template <class V>
+  void visit_parameters(V& v) {
+    if (cloud_) cloud_->visit_parameters(v);
+    if (image_) image_->visit_parameters(v);
+    if (semantic_) semantic_->visit_parameters(v);
+    if (text_) text_->visit_parameters(v);
+  }
+
+ private:
+  std::vector<Var<float>> inputs(Context<float>& ctx, const std::map<std::string, Tensor<float>>& m) const {
+    std::vector<Var<float>> xs;
+    for (const auto& c : cams_) {
+      auto it = m.find(c);
+      MSSPLACE_CHECK(it != m.end(), ValueError, "UnimodalModel: batch has no input for camera ", c);
+      xs.push_back(ctx.input(it->second));
+    }
+    return xs;
+  }
+  Modality m_;
+  std::vector<std::string> cams_;
+  double voxel_;
+  std::unique_ptr<MinkLoc3Dv2<float>> cloud_;
+  std::unique_ptr<ImageModel<float>> image_;
+  std::unique_ptr<SemanticModel<float>> semantic_;
+  std::unique_ptr<TextTfidf<float>> text_;
+  text::TfidfPca tfidf_;
+};
+
+inline data::PlaceDatasetOptions dataset_options(const UnimodalConfig& c, const std::string& subset) {
+  data::PlaceDatasetOptions o;
+  o.subset = subset;
+  o.cameras = c.cameras;
+  o.clouds = c.modality == Modality::lidar;
+  o.images = c.modality == Modality::image;
+  o.masks = c.modality == Modality::semantic;
+  o.texts = c.modality == Modality::text;
+  return o;
+}
+
+/// Descriptors [N, D] of every row of ds (eval mode, no augmentation, no tape).
+inline Tensor<float> describe(UnimodalModel& model, const data::PlaceDataset& ds, const std::vector<std::string>& cams,
+                              index_t batch = 32) {
+  return eval::compute_descriptors(ds.size(), [&](index_t b, index_t e) {
+    std::vector<index_t> rows;
+    for (index_t i = b; i < e; ++i) rows.push_back(i);
+    Rng rng(0);
+    auto pb = detail::load_batch(ds, model.modality(), cams, rows, rng, false);
+    Context<float> ctx(Mode::eval);
+    NoGradGuard<float> ng(ctx);
+    return model.forward(ctx, pb).value().clone();
+  }, batch);
+}
+
+/// Trains one branch; returns the best validation AR@1 and where the checkpoints are.
+inline UnimodalResult train_unimodal(const UnimodalConfig& c) {
+  const auto train_ds = data::open_oxford(c.root, dataset_options(c, "train"), 0);
+  const auto val_ds = data::open_oxford(c.root, dataset_options(c, c.val_subset), 0);
+  Rng init(c.seed);
+  UnimodalModel model(c.modality, c.cameras, c.voxel, init);
+  if (c.modality == Modality::image && !c.init_weights.empty())
+    fail<ValueError>("train: --init-weights for the image trunk: convert the checkpoint first (tools/convert_checkpoint.py) and pass it through ImageBranch options");
+  if (c.modality == Modality::text && !c.resume.empty()) {
+    const auto p = std::filesystem::path(c.resume).parent_path() / "tfidf.safetensors";
+    model.tfidf() = text::TfidfPca::load(p.string());
+  } else if (c.modality == Modality::text) {
+    std::vector<std::string> docs;
+    for (index_t i = 0; i < train_ds.size(); ++i)
+      for (const auto& [cam, t] : train_ds.get(i).texts) docs.push_back(t);
+    // PCA can give at most min(documents, vocabulary) components; a small corpus
+    // (the synthetic world) gets fewer than 128 and text_features zero-pads them.
+    text::TfidfVectorizer vocab;
+    vocab.fit(docs);
+    const index_t k = std::min({c.text_components, vocab.n_features(), static_cast<index_t>(docs.size())});
+    model.tfidf().fit(docs, k);
+    if (!c.out_dir.empty()) {
+      std::filesystem::create_directories(c.out_dir);
+      model.tfidf().save(c.out_dir + "/tfidf.safetensors");
+    }
+  }
+  optim::Adam<float> adam(model, {.lr = c.lr, .weight_decay = c.weight_decay});
+  const auto places = detail::places_of(val_ds);
+  TrainingHooks<data::PlaceBatch> hooks;
+  hooks.load = [&](const std::vector<index_t>& rows, Rng& rng) {
+    return detail::load_batch(train_ds, c.modality, c.cameras, rows, rng, c.augment);
+  };
+  hooks.forward = [&](Context<float>& ctx, const data::PlaceBatch& b) { return model.forward(ctx, b); };
+  hooks.validate = [&]() { return eval::evaluate(places, describe(model, val_ds, c.cameras, c.eval_batch)).ar_at(1); };
+  TrainerOptions to{.epochs = c.epochs, .milestones = c.milestones, .seed = c.seed, .out_dir = c.out_dir,
+                    .progress = c.progress, .max_batches_per_epoch = c.max_batches_per_epoch,
+                    .label = std::string(modality_name(c.modality))};
+  UnimodalResult r;
+  auto finish = [&](auto& trainer) {
+    if (!c.resume.empty()) trainer.resume(c.resume);
+    trainer.fit(detail::positions_of(train_ds), hooks);
+    r.best_val_ar_at_1 = trainer.best_val();
+    r.epochs = trainer.epoch();
+    r.history = trainer.history();
+  };
+  if (c.dynamic_batch) {
+    Trainer trainer(model, adam, DynamicBatchSize({.initial = c.batch_size, .limit = c.batch_limit}), BatchHardMiner{},
+                    TripletMarginLoss<>{}, to);
+    finish(trainer);
+  } else {
+    Trainer trainer(model, adam, FixedBatchSize{c.batch_size}, BatchHardMiner{}, TripletMarginLoss<>{}, to);
+    finish(trainer);
+  }
+  r.dim = model.dim();
+  if (!c.out_dir.empty()) {
+    r.best_weights = c.out_dir + "/best.safetensors";
+    r.last_weights = c.out_dir + "/last.safetensors";
+  }
+  return r;
+}
+
+}  // namespace mssplace
