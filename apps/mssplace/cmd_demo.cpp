@@ -31,6 +31,7 @@ struct Branch {
   Modality modality;
   std::string cameras;
   int epochs;
+  int validate_every = 1;
 };
 
 struct Row {
@@ -73,6 +74,7 @@ void run(const Args& a) {
                                      {"T(A)", Modality::text, "A", ep(30)}};
   std::map<std::string, Tensor<float>> desc;
   std::map<std::string, std::string> weights;
+  std::map<std::string, double> train_seconds;
   data::PlaceDataset test_meta = data::open_oxford(world, {.subset = "test", .cameras = {}, .clouds = false, .images = false}, 0);
   const auto places = detail::places_of(test_meta);
   for (const auto& b : branches) {
@@ -85,10 +87,13 @@ void run(const Args& a) {
     c.seed = a.seed + 17;
     c.out_dir = a.out + "/" + b.name;
     c.progress = !a.quiet;
+    c.validate_every = b.validate_every;
+    const auto tb = std::chrono::steady_clock::now();
     std::printf("== training %s (%s, cameras %s, %d epochs)\n", b.name.c_str(), modality_name(b.modality),
                 b.cameras.c_str(), b.epochs);
     auto r = train_unimodal(c);
-    std::printf("   best test AR@1 during training: %.4f\n", r.best_val_ar_at_1);
+    train_seconds[b.name] = std::chrono::duration<double>(std::chrono::steady_clock::now() - tb).count();
+    std::printf("   best test AR@1 during training: %.4f (%.0f s)\n", r.best_val_ar_at_1, train_seconds[b.name]);
     // descriptors of the test split with the best checkpoint
     Rng rng(0);
     UnimodalModel model(b.modality, c.cameras, c.voxel, rng);
@@ -121,7 +126,8 @@ void run(const Args& a) {
     std::printf("%-20s %6lld %8.2f%% %8.2f%%\n", row.name.c_str(), static_cast<long long>(d.dim(1)),
                 100 * res.ar_at(1), 100 * res.ar_at_1_percent);
     results.push_back({{"name", row.name}, {"dim", d.dim(1)}, {"ar_at_1", res.ar_at(1)},
-                       {"ar_at_1_percent", res.ar_at_1_percent}, {"ar_at_n", res.ar_at_n}, {"num_pairs", res.num_pairs}});
+                       {"ar_at_1_percent", res.ar_at_1_percent}, {"ar_at_n", res.ar_at_n}, {"num_pairs", res.num_pairs},
+                       {"train_seconds", row.parts.size() == 1 ? train_seconds[row.name] : 0.0}});
     viz::Series s;
     s.label = row.name;
     for (std::size_t n = 0; n < res.ar_at_n.size(); ++n) {

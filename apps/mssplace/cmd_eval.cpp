@@ -5,8 +5,10 @@
 // columns track, northing, easting and optionally in_query (all rows are queries when absent).
 // --plot draws AR@N (%) for N = 1..25: this run's curve and one per --results file (JSON
 // written by an earlier `mssplace eval`). With --results and --plot alone it only plots.
-// The model + dataset path (descriptors computed on the fly) exists in the library
-// (eval::evaluate_model with a descriptor callback); its flags come with the model code.
+// Or with a model and a dataset (descriptors computed on the fly, eval mode):
+//   mssplace eval --data DIR --modality lidar|image|semantic|text --weights W.safetensors
+//                 [--cameras F|A|...] [--tfidf DIR/tfidf.safetensors] --json OUT.json
+// uses DIR/test.csv and a branch trained by `mssplace train` (or converted from PyTorch).
 #include <filesystem>
 #include <iostream>
 #include <memory>
@@ -14,6 +16,8 @@
 #include <mssplace/eval/report.hpp>
 #include <mssplace/io/safetensors.hpp>
 #include <mssplace/viz/plot.hpp>
+#include <mssplace/train/unimodal.hpp>
+#include <mssplace/data/cameras.hpp>
 #include <string>
 #include <vector>
 
@@ -25,6 +29,8 @@ namespace {
 struct EvalArgs {
   std::string csv, descriptors, key = "descriptors", json, plot, label, search = "exact";
   std::vector<std::string> results;
+  std::string data, modality, weights, cameras = "F", tfidf;
+  double voxel = 0.01;
   bool details = false;
   int hnsw_ef = 128;
 };
@@ -69,8 +75,35 @@ viz::Series curve_from_result(const eval::EvalResult& r, const std::string& labe
   return s;
 }
 
-void run_eval(const EvalArgs& a) {
+// Descriptors of DIR/test.csv from a trained branch (the model + dataset path).
+Tensor<float> model_descriptors(const EvalArgs& a) {
+  UnimodalConfig c;
+  c.modality = parse_modality(a.modality);
+  c.root = a.data;
+  c.cameras = a.cameras == "F" || a.cameras == "A" || a.cameras == "F+B" || a.cameras == "L+R"
+                  ? data::camera_set(a.cameras, data::DatasetKind::oxford)
+                  : std::vector<std::string>{a.cameras};
+  Rng rng(0);
+  UnimodalModel model(c.modality, c.cameras, a.voxel, rng);
+  io::load_state_dict(model, a.weights);
+  if (c.modality == Modality::text) {
+    const std::string t = a.tfidf.empty() ? (std::filesystem::path(a.weights).parent_path() / "tfidf.safetensors").string() : a.tfidf;
+    model.tfidf() = text::TfidfPca::load(t);
+  }
+  const auto ds = data::open_oxford(a.data, dataset_options(c, "test"), 0);
+  return describe(model, ds, c.cameras);
+}
+
+void run_eval(EvalArgs a) {
   std::vector<viz::Series> curves;
+  Tensor<float> computed;
+  if (!a.data.empty()) {
+    MSSPLACE_CHECK(!a.modality.empty() && !a.weights.empty(), ValueError,
+                   "eval with --data needs --modality and --weights");
+    computed = model_descriptors(a);
+    if (a.csv.empty()) a.csv = a.data + "/test.csv";
+    if (a.descriptors.empty()) a.descriptors = a.weights;
+  }
   const bool evaluating = !a.csv.empty() || !a.descriptors.empty();
   MSSPLACE_CHECK(evaluating || (!a.results.empty() && !a.plot.empty()), ValueError,
                  "eval needs --csv and --descriptors (or --results with --plot to only draw curves)");
@@ -78,7 +111,7 @@ void run_eval(const EvalArgs& a) {
     MSSPLACE_CHECK(!a.csv.empty() && !a.descriptors.empty(), ValueError, "eval needs both --csv and --descriptors");
     const auto table = eval::read_csv(a.csv);
     const auto places = eval::load_places(table);
-    const auto desc = load_descriptors(a.descriptors, a.key);
+    const auto desc = computed.defined() ? computed : load_descriptors(a.descriptors, a.key);
     MSSPLACE_CHECK(desc.dim(0) == static_cast<index_t>(places.size()), ShapeError, a.descriptors, ": '", a.key,
                    "' has ", desc.dim(0), " rows but ", a.csv, " has ", places.size(),
                    " rows (one descriptor per CSV row, same order)");
@@ -129,6 +162,13 @@ void setup(CLI::App& app) {
   app.add_option("--search", a->search, "exact (default) or hnsw (approximate, for very large maps)");
   app.add_option("--hnsw-ef", a->hnsw_ef, "HNSW search list size (default 128)");
   app.add_flag("--details", a->details, "also store per-query retrievals in the JSON");
+  app.add_option("--data", a->data, "dataset root: compute the descriptors of DIR/test.csv with a model")
+      ->check(CLI::ExistingDirectory);
+  app.add_option("--modality", a->modality, "with --data: lidar | image | semantic | text");
+  app.add_option("--weights", a->weights, "with --data: branch weights (.safetensors)")->check(CLI::ExistingFile);
+  app.add_option("--cameras", a->cameras, "with --data: camera set F, F+B, L+R, A or one camera name");
+  app.add_option("--tfidf", a->tfidf, "with --data --modality text: fitted TF-IDF+PCA (default: next to the weights)");
+  app.add_option("--voxel", a->voxel, "with --data --modality lidar: quantisation step (default 0.01)");
   app.callback([a] { run_eval(*a); });
 }
 

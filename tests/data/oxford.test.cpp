@@ -1,5 +1,7 @@
 #include <doctest/doctest.h>
 
+#include <mssplace/io/npy.hpp>
+
 #include <filesystem>
 #include <mssplace/data/nclt.hpp>
 #include <mssplace/data/oxford.hpp>
@@ -48,6 +50,8 @@ void write_oxford(const std::string& root, const std::string& subset) {
           "timestamp,description\n" + ts + ",\"a red building, " + cam + "\"\n");
       std::vector<float> emb{1, 2, 3, static_cast<float>(r)};
       put(root + "/" + track + "/tfidf_pca/" + cam + "/" + ts + ".bin", encode_cloud_f32(emb));
+      put(root + "/" + track + "/clip_npy/" + cam + "/" + ts + ".npy",
+          mssplace::io::serialize_npy(Tensor<float>::from({1, 4}, emb)));  // [1, D] as torch saves them: squeezed
     }
   }
   put(root + "/" + subset + ".csv", csv);
@@ -87,6 +91,13 @@ TEST_SUITE("data") {
     CHECK(s.texts.at("mono_rear") == "a red building, mono_rear");
     CHECK(s.text_embeddings.at("stereo_centre").numel() == 4);
     CHECK(s.text_embeddings.at("stereo_centre")[3] == 1.0f);
+    {  // the same embeddings as .npy files ([1, D], squeezed to [D])
+      PlaceDatasetOptions on = o;
+      on.text_embeddings = "clip_npy";
+      on.text_embedding_ext = ".npy";
+      PlaceDataset dn = open_oxford(d.path, on);
+      CHECK(dn.get(1).text_embeddings.at("mono_rear").to_vector() == std::vector<float>{1, 2, 3, 1});
+    }
     PlaceBatch b = collate({ds.get(0), ds.get(1)});
     CHECK(b.images.at("stereo_centre").shape() == Shape{2, 3, 4, 8});
     CHECK(b.masks.at("mono_rear").shape() == Shape{2, 1, 4, 8});

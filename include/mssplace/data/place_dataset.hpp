@@ -6,7 +6,7 @@
 //   <root>/<track>/images_small/<cam>/<ts>.png
 //   <root>/<track>/segmentation_masks_small/<cam>/<ts>.png
 //   <root>/<track>/descriptions/<cam>.csv          (columns: timestamp, description)
-//   <root>/<track>/<text_embeddings>/<cam>/<ts>.bin (raw float32 [D]; torch .pt must be converted)
+//   <root>/<track>/<text_embeddings>/<cam>/<ts>.bin|.npy|.safetensors (float32 [D]; torch .pt must be converted)
 // Construction checks that every needed file exists (and that cloud sizes are
 // whole records) so a missing file is reported before training starts; with
 // BadSamplePolicy::skip those rows are dropped and listed in bad_samples().
@@ -24,6 +24,7 @@
 #include "mssplace/data/csv.hpp"
 #include "mssplace/data/image_io.hpp"
 #include "mssplace/data/sample.hpp"
+#include "mssplace/text/text_inputs.hpp"
 
 namespace mssplace::data {
 
@@ -42,6 +43,9 @@ struct PlaceDatasetOptions {
   double max_point_distance = 0;     ///< NCLT range filter in metres (0 = none)
   BadSamplePolicy on_bad = BadSamplePolicy::fail;
   bool check_files = true;           ///< stat every file at construction
+  /// File type of the precomputed text embeddings: ".bin" (raw float32), ".npy" or ".safetensors"
+  /// (torch .pt files: convert them with tools/convert_text_embeddings.py).
+  std::string text_embedding_ext = ".bin";
 };
 
 struct PlaceRow {
@@ -96,7 +100,7 @@ class PlaceDataset {
   std::string image_path(index_t i, const std::string& cam) const { return cam_path(row(i), opt_.images_dir, cam, ".png"); }
   std::string mask_path(index_t i, const std::string& cam) const { return cam_path(row(i), opt_.masks_dir, cam, ".png"); }
   std::string embedding_path(index_t i, const std::string& cam) const {
-    return cam_path(row(i), opt_.text_embeddings, cam, ".bin");
+    return cam_path(row(i), opt_.text_embeddings, cam, opt_.text_embedding_ext.c_str());
   }
 
   Tensor<float> load_cloud(index_t i) const {
@@ -128,11 +132,7 @@ class PlaceDataset {
       if (opt_.texts) s.texts[cam] = descriptions_.at(r.track + "/" + cam).at(r.image_ts.at(cam));
       if (!opt_.text_embeddings.empty()) {
         const std::string p = embedding_path(i, cam);
-        const std::string bytes = io::read_file(p);
-        MSSPLACE_CHECK(!bytes.empty() && bytes.size() % 4 == 0, IoError, p, ": size ", bytes.size(),
-                       " is not a positive multiple of 4 (raw float32 embedding)");
-        auto t = Tensor<float>::empty({static_cast<index_t>(bytes.size() / 4)});
-        std::memcpy(t.data(), bytes.data(), bytes.size());
+        auto t = text::load_text_embedding(p);  // .bin, .npy or .safetensors
         for (index_t k = 0; k < t.numel(); ++k)
           MSSPLACE_CHECK(std::isfinite(t[k]), IoError, p, ": non-finite value at ", k);
         s.text_embeddings[cam] = t;
@@ -177,7 +177,8 @@ class PlaceDataset {
     for (const auto& cam : opt_.cameras) {
       if (opt_.images && missing(cam_path(r, opt_.images_dir, cam, ".png"))) return;
       if (opt_.masks && missing(cam_path(r, opt_.masks_dir, cam, ".png"))) return;
-      if (!opt_.text_embeddings.empty() && missing(cam_path(r, opt_.text_embeddings, cam, ".bin"))) return;
+      if (!opt_.text_embeddings.empty() && missing(cam_path(r, opt_.text_embeddings, cam, opt_.text_embedding_ext.c_str())))
+        return;
     }
   }
 

@@ -7,6 +7,10 @@
 // (seeded) and the parallel insertion order varies, so results are approximate
 // and may vary slightly between runs with more than one thread; measure recall
 // against knn_exact (tests/eval/hnsw.test.cpp, benchmarks/bench_eval.cpp).
+// NOTE: include this header from one translation unit only: Debian's hnswlib
+// (0.6/0.7) defines its SIMD distance-function pointers as non-inline globals,
+// so two TUs that include it fail to link (duplicate symbols). For that reason
+// it is not part of the mssplace/eval.hpp and mssplace/mssplace.hpp umbrellas.
 #include <hnswlib/hnswlib.h>
 
 #include <algorithm>

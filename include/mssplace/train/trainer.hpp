@@ -43,6 +43,7 @@ struct TrainerOptions {
   bool progress = true;
   index_t max_batches_per_epoch = 0;    ///< 0 = all
   std::string label = "train";
+  int validate_every = 1;               ///< validate every k epochs (and always after the last one)
 };
 
 /// One epoch's line of log.jsonl.
@@ -160,16 +161,18 @@ class Trainer {
     log.mean_pos_dist = sum_pos / nb;
     log.mean_neg_dist = sum_neg / nb;
     batch_size_ = bs_policy_.next(batch_size_, log.non_zero_rate);
-    if (hooks.validate) log.val_ar_at_1 = hooks.validate();
+    const bool validate_now = hooks.validate && (e % std::max(1, o_.validate_every) == 0 || e == o_.epochs);
+    if (validate_now) log.val_ar_at_1 = hooks.validate();
     log.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     epoch_ = e;
     history_.push_back(log);
-    const bool improved = hooks.validate && log.val_ar_at_1 > best_val_;
+    const bool improved = validate_now && log.val_ar_at_1 > best_val_;
     if (improved) best_val_ = log.val_ar_at_1;
     if (!o_.out_dir.empty()) {
       append_log(log);
       save_checkpoint(o_.out_dir + "/last");
-      if (improved || !hooks.validate) save_weights(o_.out_dir + "/best.safetensors");
+      if (improved || !hooks.validate || (epoch_ == o_.epochs && best_val_ < 0))
+        save_weights(o_.out_dir + "/best.safetensors");
     }
     return log;
   }

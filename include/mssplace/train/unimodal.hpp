@@ -69,6 +69,7 @@ struct UnimodalConfig {
   index_t eval_batch = 32;
   index_t max_batches_per_epoch = 0;
   bool progress = true;
+  int validate_every = 1;                          ///< validation AR@1 every k epochs (and after the last)
   std::string resume;                              ///< checkpoint prefix (OUT/last) to continue from
 };
 
@@ -268,7 +269,7 @@ inline UnimodalResult train_unimodal(const UnimodalConfig& c) {
   hooks.validate = [&]() { return eval::evaluate(places, describe(model, val_ds, c.cameras, c.eval_batch)).ar_at(1); };
   TrainerOptions to{.epochs = c.epochs, .milestones = c.milestones, .seed = c.seed, .out_dir = c.out_dir,
                     .progress = c.progress, .max_batches_per_epoch = c.max_batches_per_epoch,
-                    .label = std::string(modality_name(c.modality))};
+                    .label = std::string(modality_name(c.modality)), .validate_every = c.validate_every};
   UnimodalResult r;
   auto finish = [&](auto& trainer) {
     if (!c.resume.empty()) trainer.resume(c.resume);

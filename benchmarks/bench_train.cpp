@@ -1,0 +1,110 @@
+// One training step per MSSPlace branch (forward, batch-hard mining, triplet
+// loss, backward, Adam update) at batch sizes 16 and 128, and mining + loss
+// alone, so their share of a step can be read off (target: under 2%).
+// Inputs are synthetic, at the demo world's sizes: clouds of 4096 points in
+// [-1, 1] quantised at 0.01, 4 cameras of 3 x 64 x 80 images / 1 x 64 x 80
+// masks, 4 cameras of 128-D TF-IDF features. Places come in pairs 5 m apart,
+// pairs 100 m apart, as the sampler makes them.
+// smoke-filter: ^BM_MiningLoss/16$
+#include <benchmark/benchmark.h>
+
+#include <mssplace/train/unimodal.hpp>
+
+namespace ms = mssplace;
+
+namespace {
+
+std::vector<ms::Position> batch_positions(int b) {
+  std::vector<ms::Position> p;
+  for (int i = 0; i < b; ++i) p.push_back({100.0 * (i / 2), 5.0 * (i % 2)});
+  return p;
+}
+
+ms::data::PlaceBatch make_batch(ms::Modality m, int b) {
+  ms::Rng rng(7);
+  ms::data::PlaceBatch pb;
+  const std::vector<std::string> cams = ms::data::camera_set("A", ms::data::DatasetKind::oxford);
+  for (int i = 0; i < b; ++i) pb.idxs.push_back(i);
+  if (m == ms::Modality::lidar) {
+    for (int i = 0; i < b; ++i) {
+      ms::Tensor<float> c({4096, 3});
+      for (ms::index_t k = 0; k < c.numel(); ++k) c[k] = static_cast<float>(rng.uniform(-1, 1));
+      pb.clouds.push_back(c);
+    }
+  } else if (m == ms::Modality::text) {
+    for (const auto& cam : cams)
+      for (int i = 0; i < b; ++i) pb.texts[cam].push_back("a red building on the left and " + std::to_string(i % 7) + " trees");
+  } else {
+    const ms::index_t ch = m == ms::Modality::image ? 3 : 1;
+    for (const auto& cam : cams) {
+      ms::Tensor<float> t({b, ch, 64, 80});
+      for (ms::index_t k = 0; k < t.numel(); ++k) t[k] = static_cast<float>(rng.uniform(-1, 1));
+      (m == ms::Modality::image ? pb.images : pb.masks)[cam] = t;
+    }
+  }
+  return pb;
+}
+
+void BM_TrainStep(benchmark::State& state) {
+  const auto m = static_cast<ms::Modality>(state.range(0));
+  const int b = static_cast<int>(state.range(1));
+  ms::Rng rng(1);
+  ms::UnimodalModel model(m, ms::data::camera_set("A", ms::data::DatasetKind::oxford), 0.01, rng);
+  if (m == ms::Modality::text) {
+    std::vector<std::string> docs;
+    for (int i = 0; i < 200; ++i) docs.push_back("a red building on the left and " + std::to_string(i % 7) + " trees, word" + std::to_string(i));
+    model.tfidf().fit(docs, 128);
+  }
+  ms::optim::Adam<float> adam(model, {.lr = 1e-3, .weight_decay = 1e-4});
+  const auto batch = make_batch(m, b);
+  const auto masks = ms::make_masks(batch_positions(b));
+  ms::BatchHardMiner miner;
+  ms::TripletMarginLoss<> loss;
+  for (auto _ : state) {
+    ms::Context<float> ctx(ms::Mode::train, 1);
+    adam.zero_grad();
+    auto emb = model.forward(ctx, batch);
+    ms::Triplets t;
+    {
+      ms::NoGradGuard<float> ng(ctx);
+      t = miner.mine(ms::EuclideanDistance{}.matrix(emb.value()), masks);
+    }
+    auto r = loss(emb, t);
+    if (r.loss.requires_grad()) ctx.backward(r.loss);
+    adam.step();
+    benchmark::DoNotOptimize(r.stats.loss);
+  }
+  state.SetLabel(ms::modality_name(m));
+}
+
+// Mining + loss (forward and backward) on [B, 256] descriptors.
+void BM_MiningLoss(benchmark::State& state) {
+  const int b = static_cast<int>(state.range(0));
+  ms::Rng rng(3);
+  ms::Tensor<float> x({b, 256});
+  for (ms::index_t k = 0; k < x.numel(); ++k) x[k] = static_cast<float>(rng.normal());
+  const auto masks = ms::make_masks(batch_positions(b));
+  ms::BatchHardMiner miner;
+  ms::TripletMarginLoss<> loss;
+  for (auto _ : state) {
+    ms::Context<float> ctx(ms::Mode::train);
+    auto emb = ctx.input(x, true);
+    auto t = miner.mine(ms::EuclideanDistance{}.matrix(x), masks);
+    auto r = loss(emb, t);
+    ctx.backward(r.loss);
+    benchmark::DoNotOptimize(emb.grad().data());
+  }
+}
+
+}  // namespace
+
+BENCHMARK(BM_TrainStep)
+    ->ArgsProduct({{static_cast<long>(ms::Modality::lidar), static_cast<long>(ms::Modality::image),
+                    static_cast<long>(ms::Modality::semantic), static_cast<long>(ms::Modality::text)},
+                   {16, 128}})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->MinTime(0.5);
+BENCHMARK(BM_MiningLoss)->Arg(16)->Arg(128)->Unit(benchmark::kMicrosecond)->UseRealTime();
+
+BENCHMARK_MAIN();
