@@ -18,22 +18,7 @@
 #include "mssplace/core/tensor.hpp"
 #include "mssplace/io/atomic_file.hpp"
 
-#ifndef MSSPLACE_STB_INCLUDED
-#define MSSPLACE_STB_INCLUDED
-#define STB_IMAGE_STATIC
-#define STB_IMAGE_IMPLEMENTATION
-#define STBI_NO_HDR
-#define STBI_NO_LINEAR
-#define STBI_NO_GIF
-#define STBI_NO_PSD
-#define STBI_NO_PIC
-#define STBI_NO_PNM
-#define STBI_NO_TGA
-#define STB_IMAGE_WRITE_STATIC
-#define STB_IMAGE_WRITE_IMPLEMENTATION
-#include <stb/stb_image.h>
-#include <stb/stb_image_write.h>
-#endif
+#include "mssplace/io/stb.hpp"
 
 namespace mssplace::data {
 

@@ -14,12 +14,7 @@
 #include "mssplace/core/error.hpp"
 #include "mssplace/io/atomic_file.hpp"
 
-#ifndef INCLUDE_STB_IMAGE_WRITE_H
-#define STB_IMAGE_WRITE_STATIC
-#define STB_IMAGE_WRITE_IMPLEMENTATION
-#include <stb/stb_image_write.h>
-#undef STB_IMAGE_WRITE_IMPLEMENTATION
-#endif
+#include "mssplace/io/stb.hpp"
 #include <stb/stb_easy_font.h>
 
 namespace mssplace::viz {
