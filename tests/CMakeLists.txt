@@ -44,11 +44,11 @@ foreach(h IN LISTS _headers)
   configure_file(${src}.in ${src} COPYONLY)
   list(APPEND _hdr_srcs ${src})
 endforeach()
+# Part of the normal build (ALL): a header that does not compile on its own
+# (included twice, -Wall -Wextra -Werror) fails the build itself.
 add_library(mssplace_header_check OBJECT ${_hdr_srcs})
 target_link_libraries(mssplace_header_check PRIVATE mssplace mssplace_warnings)
 target_compile_options(mssplace_header_check PRIVATE -O0 -fsyntax-only)
-add_test(NAME headers/self_contained
-  COMMAND ${CMAKE_COMMAND} --build ${CMAKE_BINARY_DIR} --target mssplace_header_check)
 
 add_executable(mssplace_odr_check support/odr_a.cpp support/odr_b.cpp)
 target_link_libraries(mssplace_odr_check PRIVATE mssplace mssplace_warnings)
