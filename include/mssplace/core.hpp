@@ -5,6 +5,7 @@
 #include "mssplace/autograd/param.hpp"
 #include "mssplace/core/allocator.hpp"
 #include "mssplace/core/error.hpp"
+#include "mssplace/core/geo.hpp"
 #include "mssplace/core/parallel.hpp"
 #include "mssplace/core/rng.hpp"
 #include "mssplace/core/shape.hpp"

@@ -10,6 +10,23 @@
 
 namespace mssplace {
 
+/// SplitMix64's finaliser: a bijective 64-bit mixer (every output bit depends
+/// on every input bit).
+inline std::uint64_t splitmix64(std::uint64_t x) {
+  x += 0x9E3779B97F4A7C15ull;
+  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
+  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
+  return x ^ (x >> 31);
+}
+
+/// The one way seeds are derived in mssplace (trainer epochs/batches, loader
+/// samples, synthetic-world keyframes): a seed for item (a, b) of stream
+/// `seed`, so any item's randomness is reproducible without replaying the
+/// stream (exact resume, any number of loader workers).
+inline std::uint64_t mix_seed(std::uint64_t seed, std::uint64_t a, std::uint64_t b = 0) {
+  return splitmix64(splitmix64(splitmix64(seed) ^ a) ^ b);
+}
+
 class Rng {
  public:
   explicit Rng(std::uint64_t seed = 0) : engine_(seed) {}

@@ -33,20 +33,6 @@ struct LoaderOptions {
   BadSamplePolicy on_bad = BadSamplePolicy::fail;
 };
 
-namespace detail {
-inline std::uint64_t splitmix64(std::uint64_t x) {
-  x += 0x9E3779B97F4A7C15ull;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-  return x ^ (x >> 31);
-}
-}  // namespace detail
-
-/// Seed of the Rng for sample j of batch b.
-inline std::uint64_t sample_seed(std::uint64_t seed, std::uint64_t batch, std::uint64_t j) {
-  return detail::splitmix64(detail::splitmix64(detail::splitmix64(seed) ^ batch) ^ j);
-}
-
 /// [0, n) shuffled with the seed (Fisher-Yates on Rng), cut into batches.
 inline std::vector<std::vector<index_t>> shuffled_batches(index_t n, index_t batch_size, std::uint64_t seed,
                                                           bool drop_last = false, bool shuffle = true) {
@@ -131,7 +117,7 @@ class PrefetchLoader {
     Slot s;
     const auto& ids = batches_[b];
     for (std::size_t j = 0; j < ids.size(); ++j) {
-      Rng rng(sample_seed(opt_.seed, b, j));
+      Rng rng(mix_seed(opt_.seed, b, j));  // sample j of batch b
       try {
         s.items.push_back(load_(ids[j], rng));
       } catch (const Error& e) {

@@ -19,33 +19,19 @@ inline std::string oxford_cloud_dir(const std::string& subset) {
 
 /// Opens <root>/<subset>.csv. expected_points: required points per file (0 = any).
 inline PlaceDataset open_oxford(const std::string& root, PlaceDatasetOptions o = {}, index_t expected_points = 4096) {
-  MSSPLACE_CHECK(o.subset == "train" || o.subset == "val" || o.subset == "test", ValueError,
-                 "open_oxford: subset '", o.subset, "' (expected train, val or test)");
-  for (const auto& c : o.cameras) check_camera(c, DatasetKind::oxford);
-  const std::string csv_path = root + "/" + o.subset + ".csv";
-  const CsvTable t = read_csv(csv_path);
-  const int c_track = t.column("track"), c_pc = t.column("pointcloud"), c_n = t.column("northing"),
-            c_e = t.column("easting");
+  const PlaceCsv csv("open_oxford", root, o, DatasetKind::oxford);
+  const CsvTable& t = csv.table;
   const int c_q = t.find("in_query");
   std::map<std::string, int> cam_col;
-  const bool need_cams = o.images || o.masks || o.texts || !o.text_embeddings.empty();
-  if (need_cams)
+  if (o.per_camera_inputs())
     for (const auto& cam : o.cameras) cam_col[cam] = t.column(cam);
   const std::string dir = oxford_cloud_dir(o.subset);
-  std::vector<PlaceRow> rows;
-  rows.reserve(t.size());
-  for (std::size_t r = 0; r < t.size(); ++r) {
-    PlaceRow row;
-    row.csv_row = static_cast<index_t>(r);
-    row.track = t.at(r, c_track);
-    row.northing = t.number(r, c_n);
-    row.easting = t.number(r, c_e);
+  auto rows = csv.rows([&](PlaceRow& row, std::size_t r) {
     row.in_query = c_q >= 0 ? t.boolean(r, c_q) : true;
-    row.cloud_path = root + "/" + row.track + "/" + dir + "/" + t.at(r, c_pc) + ".bin";
+    row.cloud_path = root + "/" + row.track + "/" + dir + "/" + t.at(r, csv.pointcloud) + ".bin";
     for (const auto& [cam, c] : cam_col) row.image_ts[cam] = t.at(r, c);
-    rows.push_back(std::move(row));
-  }
-  return PlaceDataset(DatasetKind::oxford, root, csv_path, std::move(rows), std::move(o), CloudFormat::f64_xyz,
+  });
+  return PlaceDataset(DatasetKind::oxford, root, csv.path, std::move(rows), std::move(o), CloudFormat::f64_xyz,
                       expected_points);
 }
 

@@ -46,6 +46,9 @@ struct PlaceDatasetOptions {
   /// File type of the precomputed text embeddings: ".bin" (raw float32), ".npy" or ".safetensors"
   /// (torch .pt files: convert them with tools/convert_text_embeddings.py).
   std::string text_embedding_ext = ".bin";
+
+  /// Whether any per-camera input (image, mask, text) is read, so camera columns are required.
+  bool per_camera_inputs() const { return images || masks || texts || !text_embeddings.empty(); }
 };
 
 struct PlaceRow {
@@ -219,6 +222,45 @@ class PlaceDataset {
   std::vector<PlaceRow> rows_;
   std::vector<BadSample> bad_;
   std::map<std::string, std::map<std::string, std::string>> descriptions_;
+};
+
+/// The CSV conventions shared by the OpenPlaceRecognition loaders: subset
+/// train/val/test, known camera names, and columns track, pointcloud, northing
+/// and easting in <root>/<subset>.csv. Each loader adds its layout's own
+/// fields (cloud path, image timestamps, in_query) in rows()'s callback.
+struct PlaceCsv {
+  std::string path;
+  CsvTable table;
+  int track = -1, pointcloud = -1, northing = -1, easting = -1;
+
+  PlaceCsv(const char* who, const std::string& root, const PlaceDatasetOptions& o, DatasetKind kind) {
+    MSSPLACE_CHECK(o.subset == "train" || o.subset == "val" || o.subset == "test", ValueError, who, ": subset '",
+                   o.subset, "' (expected train, val or test)");
+    for (const auto& c : o.cameras) check_camera(c, kind);
+    path = root + "/" + o.subset + ".csv";
+    table = read_csv(path);
+    track = table.column("track");
+    pointcloud = table.column("pointcloud");
+    northing = table.column("northing");
+    easting = table.column("easting");
+  }
+
+  /// One PlaceRow per line with the common fields; fill(row, line) adds the rest.
+  template <class Fill>
+  std::vector<PlaceRow> rows(Fill&& fill) const {
+    std::vector<PlaceRow> out;
+    out.reserve(table.size());
+    for (std::size_t r = 0; r < table.size(); ++r) {
+      PlaceRow row;
+      row.csv_row = static_cast<index_t>(r);
+      row.track = table.at(r, track);
+      row.northing = table.number(r, northing);
+      row.easting = table.number(r, easting);
+      fill(row, r);
+      out.push_back(std::move(row));
+    }
+    return out;
+  }
 };
 
 }  // namespace mssplace::data

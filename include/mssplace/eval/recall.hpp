@@ -29,6 +29,7 @@
 #include <string>
 #include <vector>
 
+#include "mssplace/core/geo.hpp"
 #include "mssplace/eval/knn.hpp"
 
 namespace mssplace::eval {
@@ -88,9 +89,7 @@ inline index_t one_percent_threshold(index_t db_size) {
   return std::max<index_t>(q, 1);
 }
 
-inline double geo_distance(const Place& a, const Place& b) {
-  return std::hypot(a.northing - b.northing, a.easting - b.easting);
-}
+using mssplace::geo_distance;  // core/geo.hpp: one distance for every place type
 
 namespace detail {
 /// Per-pair details and recalls of queries Q (rows) against database D, from the knn rows [offset, offset + |Q|).

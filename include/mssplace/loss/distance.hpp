@@ -18,13 +18,19 @@ struct EuclideanDistance {
   template <class T>
   Tensor<T> matrix(const Tensor<T>& x) const {
     check_rank("EuclideanDistance", "embeddings", x.shape(), 2);
-    const index_t b = x.dim(0), d = x.dim(1);
+    const index_t b = x.dim(0);
     Tensor<T> out = Tensor<T>::empty(Shape{b, b});
     const auto m = x.matrix();
-    parallel_for(0, b, [&](index_t i) {
-      for (index_t j = 0; j < b; ++j) out[i * b + j] = (m.row(i) - m.row(j)).norm();
-    }, 64);
-    (void)d;
+    // Upper triangle only, mirrored: ||a - b|| and ||b - a|| are bitwise equal.
+    // Rows r and b-1-r go to the same task so the triangle splits evenly.
+    auto row = [&](index_t i) {
+      out[i * b + i] = (m.row(i) - m.row(i)).norm();  // 0, or NaN for a non-finite row
+      for (index_t j = i + 1; j < b; ++j) out[i * b + j] = out[j * b + i] = (m.row(i) - m.row(j)).norm();
+    };
+    parallel_for(0, (b + 1) / 2, [&](index_t r) {
+      row(r);
+      if (b - 1 - r != r) row(b - 1 - r);
+    }, 32);
     return out;
   }
 

@@ -6,18 +6,10 @@
 #include <vector>
 
 #include "mssplace/core/error.hpp"
+#include "mssplace/core/geo.hpp"
 #include "mssplace/core/shape.hpp"
 
 namespace mssplace {
-
-struct Position {
-  double northing = 0;
-  double easting = 0;
-};
-
-inline double geo_distance(const Position& a, const Position& b) {
-  return std::hypot(a.northing - b.northing, a.easting - b.easting);
-}
 
 /// Square boolean matrix stored row-major.
 struct PairMask {

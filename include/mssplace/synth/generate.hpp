@@ -166,7 +166,7 @@ inline SynthStats generate_dataset(const std::string& out, const WorldConfig& cf
     parallel_for(0, static_cast<std::int64_t>(kfs.size()), [&](std::int64_t i) {
       try {
         const Keyframe& k = kfs[static_cast<std::size_t>(i)];
-        Rng rng(data::sample_seed(seed, static_cast<std::uint64_t>(t), static_cast<std::uint64_t>(i)));
+        Rng rng(mix_seed(seed, static_cast<std::uint64_t>(t), static_cast<std::uint64_t>(i)));
         const auto cloud = render_lidar(scene.scene, k.pose, ls, rng);
         const std::string cb = data::encode_cloud_f64(cloud);
         const std::string ts = std::to_string(k.ts);

@@ -69,14 +69,6 @@ struct TrainingHooks {
   std::function<double()> validate;  ///< AR@1 in [0, 1] of the current model (eval mode); may be empty
 };
 
-inline std::uint64_t mix_seed(std::uint64_t a, std::uint64_t b, std::uint64_t c = 0) {
-  std::uint64_t x = a ^ (b + 0x9e3779b97f4a7c15ULL + (a << 6) + (a >> 2));
-  x ^= c + 0xbf58476d1ce4e5b9ULL + (x << 6) + (x >> 2);
-  x ^= x >> 31;
-  x *= 0x94d049bb133111ebULL;
-  return x ^ (x >> 29);
-}
-
 template <class Model, Optimizer Opt, BatchSizePolicy BS = DynamicBatchSize, Miner MinerT = BatchHardMiner,
           TripletLoss Loss = TripletMarginLoss<>>
 class Trainer {
