@@ -102,6 +102,12 @@ void BM_Conv2dFwdBwdPoolGemm(benchmark::State& st) {
 void BM_Conv2dFwdPoolGemm(benchmark::State& st) {
   conv_bench(st, {st.range(0), st.range(1), st.range(2)}, false, 0);
 }
+// The im2col + GEMM path forced (the 3x3 stride-1 default is Winograd, ops/winograd.hpp).
+void BM_Conv2dFwdBwdIm2col(benchmark::State& st) {
+  ops::detail::conv_algorithm() = ops::detail::ConvAlgo::im2col;
+  conv_bench(st, {st.range(0), st.range(1), st.range(2)}, true, 1);
+  ops::detail::conv_algorithm() = ops::detail::ConvAlgo::automatic;
+}
 // 1x1 stride-1 (the lateral conv 256 -> 256): plain GEMM, no im2col.
 void BM_Conv2d1x1FwdBwd(benchmark::State& st) {
   conv_bench(st, {st.range(0), st.range(1), st.range(2), 8, 1, 1, 0}, true, 1);
@@ -111,6 +117,7 @@ BENCHMARK(BM_Conv2dFwd)->RESNET_SHAPES->Unit(benchmark::kMillisecond)->UseRealTi
 BENCHMARK(BM_Conv2dFwdBwd)->RESNET_SHAPES->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Conv2dFwdPoolGemm)->RESNET_SHAPES->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Conv2dFwdBwdPoolGemm)->RESNET_SHAPES->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Conv2dFwdBwdIm2col)->RESNET_SHAPES->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Conv2d1x1FwdBwd)->Args({256, 14, 20})->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // batch_norm train forward+backward, batch 8, args (C, H, W). FLOP/s counts

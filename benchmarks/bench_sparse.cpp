@@ -120,19 +120,17 @@ void BM_SparseConvGemmOnly(benchmark::State& st) {
   auto w = uniform({C, C}, 5, 0.05);
   Tensor<float> dw({C, C});
   for (auto _ : st) {
-    // Same split as the conv: kernel indices in bins, one per thread.
-    const auto bins = sparse::detail::balance(*km, sparse::detail::conv_bins(*km, C, C));
-    parallel_chunks(static_cast<std::int64_t>(bins.size()), [&](int, std::int64_t lo, std::int64_t hi) {
-      for (std::int64_t b = lo; b < hi; ++b)
-        for (int k : bins[static_cast<std::size_t>(b)]) {
-          const index_t n = xs[k].dim(0);
-          ops::detail::gemm<float>(false, false, n, C, C, 1.f, xs[k].data(), C, w.data(), C, 0.f, ps[k].data(), C);
-          if (backward) {
-            ops::detail::gemm<float>(false, true, n, C, C, 1.f, ps[k].data(), C, w.data(), C, 0.f, xs[k].data(), C);
-            ops::detail::gemm<float>(true, false, C, C, n, 1.f, xs[k].data(), C, ps[k].data(), C, 1.f, dw.data(), C);
-          }
-        }
-    });
+    // Kernel indices one after the other, each GEMM on all threads (the conv splits each
+    // index's rows over the threads).
+    for (int k = 0; k < 27; ++k) {
+      if (km->pairs(k) == 0) continue;
+      const index_t n = xs[k].dim(0);
+      ops::detail::gemm<float>(false, false, n, C, C, 1.f, xs[k].data(), C, w.data(), C, 0.f, ps[k].data(), C);
+      if (backward) {
+        ops::detail::gemm<float>(false, true, n, C, C, 1.f, ps[k].data(), C, w.data(), C, 0.f, xs[k].data(), C);
+        ops::detail::gemm<float>(true, false, C, C, n, 1.f, xs[k].data(), C, ps[k].data(), C, 1.f, dw.data(), C);
+      }
+    }
     benchmark::DoNotOptimize(ps[0].data());
   }
 }

@@ -1,15 +1,28 @@
-# One executable per example (examples/<name>.cpp); each is smoke-run by ctest
-# when it has a matching `# smoke: ARGS` line in examples/smoke.txt.
+# One executable per example (examples/<name>.cpp), each smoke-run by ctest with --smoke
+# (tiny data, a few steps) from the source root. bench_*.cpp examples are Google Benchmark
+# programs: built only when the benchmark package is found, and smoke-run with the regex of
+# their "// smoke-filter: REGEX" line (as benchmarks/).
+find_package(benchmark QUIET)
 file(GLOB _examples CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 foreach(src IN LISTS _examples)
   get_filename_component(name ${src} NAME_WE)
+  set(_args --smoke)
+  if(name MATCHES "^bench_")
+    if(NOT TARGET benchmark::benchmark)
+      message(STATUS "mssplace: example ${name} skipped (Google Benchmark not found)")
+      continue()
+    endif()
+    file(STRINGS ${src} _filter REGEX "^// smoke-filter: ")
+    string(REPLACE "// smoke-filter: " "" _filter "${_filter}")
+    set(_args --benchmark_min_time=0.00001 --benchmark_filter=${_filter})
+  endif()
   add_executable(example_${name} ${src})
   target_link_libraries(example_${name} PRIVATE mssplace mssplace_warnings mssplace_native)
   target_compile_options(example_${name} PRIVATE -O2)
-  if(TARGET benchmark::benchmark AND name MATCHES "benchmark")
+  if(name MATCHES "^bench_")
     target_link_libraries(example_${name} PRIVATE benchmark::benchmark)
   endif()
   if(MSSPLACE_BUILD_TESTS)
-    add_test(NAME examples/${name} COMMAND example_${name} --smoke WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+    add_test(NAME examples/${name} COMMAND example_${name} ${_args} WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   endif()
 endforeach()

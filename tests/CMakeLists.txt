@@ -22,14 +22,16 @@ foreach(dir IN LISTS _test_dirs)
     continue()
   endif()
   file(GLOB _srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/*.test.cpp)
-  if(NOT _srcs)
+  if(NOT _srcs OR (dir STREQUAL "apps" AND NOT TARGET mssplace_cli))  # tests/apps runs the built CLI
     continue()
   endif()
   set(exe test_${dir})
   add_executable(${exe} ${_srcs} $<TARGET_OBJECTS:mssplace_test_main>)
   target_link_libraries(${exe} PRIVATE mssplace_test_support)
+  # A ctest entry that runs no test case fails (a ';' in a TEST_CASE name splits
+  # it into entries that match nothing and would otherwise "pass").
   doctest_discover_tests(${exe} TEST_PREFIX "${dir}/" WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
-    ADD_LABELS 1)
+    ADD_LABELS 1 PROPERTIES FAIL_REGULAR_EXPRESSION "test cases: +0 ")
 endforeach()
 
 # Every public header compiles on its own (self-containment), and two TUs that
@@ -81,3 +83,9 @@ add_test(NAME install/add_subdirectory
     -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/subdir_test
     -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_subdir_test.cmake)
 set_tests_properties(install/find_package install/add_subdirectory PROPERTIES TIMEOUT 600)
+
+# tests/apps runs the built `mssplace` (its path compiled in).
+if(TARGET test_apps)
+  target_compile_definitions(test_apps PRIVATE MSSPLACE_CLI="$<TARGET_FILE:mssplace_cli>")
+  add_dependencies(test_apps mssplace_cli)
+endif()

@@ -5,6 +5,8 @@
 // OUT/results.json, OUT/recall_curves.png and per-row curves, and the
 // late-fusion checkpoints (OUT/checkpoints/*.safetensors) for `mssplace infer`.
 #include <chrono>
+#include <cmath>
+#include <ctime>
 #include <filesystem>
 #include <mssplace/core/parallel.hpp>
 #include <mssplace/data/cameras.hpp>
@@ -26,12 +28,17 @@ struct Args {
   bool regenerate = false, quiet = false;
 };
 
+// One branch's recipe. The budget (docs/synthetic-world.md, "The demo's recipe"): the
+// whole demo in under 15 minutes on 2 cores, LiDAR assumed only ~2x faster than today.
 struct Branch {
   std::string name;
   Modality modality;
   std::string cameras;
   int epochs;
-  int validate_every = 1;
+  int validate_every;
+  index_t batch_limit;      ///< dynamic batch size cap (LiDAR steps grow superlinearly with the batch)
+  std::string init_from;    ///< branch whose best weights this one starts from ("" = scratch)
+  double voxel = 0.02;      ///< LiDAR quantisation (0.5 m in a 25 m-scaled submap)
 };
 
 struct Row {
@@ -67,14 +74,18 @@ void run(const Args& a) {
     std::printf("== reusing the synthetic world in %s (--regenerate to make it again)\n", world.c_str());
   }
   auto ep = [&](int e) { return std::max(1, static_cast<int>(e * a.epoch_scale + 0.5)); };
-  const std::vector<Branch> branches{{"L", Modality::lidar, "F", ep(12)},
-                                     {"I(F)", Modality::image, "F", ep(12)},
-                                     {"I(A)", Modality::image, "A", ep(12)},
-                                     {"S(A)", Modality::semantic, "A", ep(12)},
-                                     {"T(A)", Modality::text, "A", ep(30)}};
+  // I(A) fine-tunes I(F): the camera fusion is a sum over one shared trunk, so the front
+  // camera's weights fit all four and one epoch over four cameras costs as much as four front ones.
+  const std::vector<Branch> branches{{"L", Modality::lidar, "F", ep(6), 2, 32, ""},
+                                     {"I(F)", Modality::image, "F", ep(4), 2, 32, ""},
+                                     {"I(A)", Modality::image, "A", ep(1), 1, 32, "I(F)"},
+                                     {"S(A)", Modality::semantic, "A", ep(1), 1, 32, ""},
+                                     {"T(A)", Modality::text, "A", ep(30), 5, 128, ""}};
   std::map<std::string, Tensor<float>> desc;
   std::map<std::string, std::string> weights;
   std::map<std::string, double> train_seconds;
+  // process CPU time (all threads) next to wall time: wall time on a shared machine says little
+  auto cpu_now = [] { return static_cast<double>(std::clock()) / CLOCKS_PER_SEC; };
   data::PlaceDataset test_meta = data::open_oxford(world, {.subset = "test", .cameras = {}, .clouds = false, .images = false}, 0);
   const auto places = detail::places_of(test_meta);
   for (const auto& b : branches) {
@@ -88,20 +99,38 @@ void run(const Args& a) {
     c.out_dir = a.out + "/" + b.name;
     c.progress = !a.quiet;
     c.validate_every = b.validate_every;
+    c.batch_limit = b.batch_limit;
+    c.voxel = b.voxel;
+    if (!b.init_from.empty()) c.init_from = weights.at(b.init_from);
     const auto tb = std::chrono::steady_clock::now();
+    const double cb = cpu_now();
     std::printf("== training %s (%s, cameras %s, %d epochs)\n", b.name.c_str(), modality_name(b.modality),
                 b.cameras.c_str(), b.epochs);
     auto r = train_unimodal(c);
     train_seconds[b.name] = std::chrono::duration<double>(std::chrono::steady_clock::now() - tb).count();
-    std::printf("   best test AR@1 during training: %.4f (%.0f s)\n", r.best_val_ar_at_1, train_seconds[b.name]);
-    // descriptors of the test split with the best checkpoint
-    Rng rng(0);
-    UnimodalModel model(b.modality, c.cameras, c.voxel, rng);
-    io::load_state_dict(model, r.best_weights);
-    if (b.modality == Modality::text) model.tfidf() = text::TfidfPca::load(c.out_dir + "/tfidf.safetensors");
-    const auto test_ds = data::open_oxford(world, dataset_options(c, "test"), 0);
-    desc[b.name] = describe(model, test_ds, c.cameras);
+    std::printf("   best test AR@1 during training: %.4f (%.0f s wall, %.0f s CPU)\n", r.best_val_ar_at_1,
+                train_seconds[b.name], cpu_now() - cb);
+    // descriptors of the test split with the best checkpoint (the trainer validates on test)
+    if (r.best_val_descriptors.numel() > 0) {
+      desc[b.name] = r.best_val_descriptors;
+    } else {
+      Rng rng(0);
+      UnimodalModel model(b.modality, c.cameras, c.voxel, rng);
+      io::load_state_dict(model, r.best_weights);
+      if (b.modality == Modality::text) model.tfidf() = text::TfidfPca::load(c.out_dir + "/tfidf.safetensors");
+      const auto test_ds = data::open_oxford(world, dataset_options(c, "test"), 0);
+      desc[b.name] = describe(model, test_ds, c.cameras);
+    }
     weights[b.name] = r.best_weights;
+    // concatenation is unnormalised (reference): a branch with larger descriptors dominates the fused rows
+    const Tensor<float>& d = desc[b.name];
+    double norm = 0;
+    for (index_t i = 0; i < d.dim(0); ++i) {
+      double s2 = 0;
+      for (index_t k = 0; k < d.dim(1); ++k) s2 += static_cast<double>(d.at(i, k)) * d.at(i, k);
+      norm += std::sqrt(s2) / static_cast<double>(d.dim(0));
+    }
+    std::printf("   mean descriptor norm on test: %.3f\n", norm);
   }
   // the paper's rows; concatenation order image | semantic | cloud | text (LateFusionModel)
   const std::vector<Row> rows{{"L", {"L"}},
@@ -156,8 +185,8 @@ void run(const Args& a) {
   assemble("mssplace-li", {{"I(A)", "image_module."}, {"L", "cloud_module."}});
   assemble("mssplace-lis", {{"I(A)", "image_module."}, {"S(A)", "semantic_module."}, {"L", "cloud_module."}});
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::printf("\nresults: %s/results.json, curves: %s/recall_curves.png, checkpoints: %s/checkpoints/ (%.1f min)\n",
-              a.out.c_str(), a.out.c_str(), a.out.c_str(), secs / 60);
+  std::printf("\nresults: %s/results.json, curves: %s/recall_curves.png, checkpoints: %s/checkpoints/ (%.1f min wall, %.0f s CPU)\n",
+              a.out.c_str(), a.out.c_str(), a.out.c_str(), secs / 60, cpu_now());
 }
 
 mssplace::cli::Register reg{{"demo", "Synthetic world -> train every branch -> the paper's ablation table",

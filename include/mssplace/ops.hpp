@@ -11,5 +11,6 @@
 #include "mssplace/ops/shape.hpp"
 #include "mssplace/ops/softmax.hpp"
 #include "mssplace/ops/conv2d.hpp"
+#include "mssplace/ops/conv2d_fused.hpp"
 #include "mssplace/ops/batch_norm.hpp"
 #include "mssplace/ops/pool2d.hpp"

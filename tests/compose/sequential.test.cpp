@@ -51,7 +51,7 @@ TEST_SUITE("compose") {
     auto y = net.forward(ctx, ctx.input(Tensor<float>::full({2, 3, 4, 4}, 1.0f)));
     CHECK(y.shape() == Shape{2, 16});
   }
-  TEST_CASE("Named children keep their names; nested Sequentials prefix theirs") {
+  TEST_CASE("Named children keep their names, nested Sequentials prefix theirs") {
     using Inner = Sequential<Linear<2, 2>, Named<"act", ReLU<>>, Named<"out", Linear<2, 2>>>;
     using Net = Sequential<Named<"first", Linear<2, 2>>, Inner, Named<"head", Inner>>;
     Rng rng(1);

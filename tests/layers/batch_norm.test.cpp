@@ -16,7 +16,7 @@ TEST_SUITE("layers") {
     testing::check_layer_case(eval, "bn2d_eval", Mode::eval);
     CHECK(eval.num_batches_tracked.value[0] == 0.0);
   }
-  TEST_CASE("BatchNorm1d matches torch (momentum 0.2, eps 1e-3 options; eval)") {
+  TEST_CASE("BatchNorm1d matches torch (momentum 0.2, eps 1e-3 options, eval)") {
     Rng rng(1);
     BatchNorm1d<6, double> train(rng, {.momentum = 0.2, .eps = 1e-3});
     testing::check_layer_case(train, "bn1d_train", Mode::train);

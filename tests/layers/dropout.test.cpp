@@ -28,7 +28,7 @@ TEST_SUITE("layers") {
     train.backward(yt);
     CHECK(xt.grad().to_vector() == yt.value().to_vector());  // dy/dx = mask
   }
-  TEST_CASE("Dropout: same Context seed, same mask; p outside [0, 1] rejected") {
+  TEST_CASE("Dropout: same Context seed, same mask, p outside [0, 1] rejected") {
     Rng rng(1);
     Dropout<float> drop(rng);
     CHECK(drop.opt.p == 0.5);

@@ -53,7 +53,7 @@ TEST_SUITE("ops") {
     CHECK_THROWS_AS(ops::dropout(xt, 1.5), ValueError);
   }
 
-  TEST_CASE("dropout: same seed same mask, different seed different mask; gradient uses the mask") {
+  TEST_CASE("dropout: same seed same mask, different seed different mask, gradient uses the mask") {
     auto run = [](std::uint64_t seed) {
       Context<float> ctx(Mode::train, seed);
       auto x = ctx.input(Tensor<float>::full({1000}, 1.0f), true);
@@ -70,7 +70,7 @@ TEST_SUITE("ops") {
     CHECK(ops::dropout(x, 0.5).value().to_vector() != ops::dropout(x, 0.5).value().to_vector());
   }
 
-  TEST_CASE("dropout gradient (finite differences, double; the Context seed fixes the mask)") {
+  TEST_CASE("dropout gradient (finite differences, double, the Context seed fixes the mask)") {
     GradcheckOptions o;
     o.mode = Mode::train;
     for (const Shape& s : {Shape{7}, Shape{3, 5, 2}}) {

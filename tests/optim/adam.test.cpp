@@ -11,7 +11,7 @@
 using namespace mssplace;
 
 TEST_SUITE("optim") {
-  TEST_CASE("Adam matches torch.optim.Adam for 3 steps (default betas; and with coupled weight decay)") {
+  TEST_CASE("Adam matches torch.optim.Adam for 3 steps (default betas, and with coupled weight decay)") {
     testing::TwoParams m;
     testing::init_two_params(m);
     optim::Adam<double> adam(m, {.lr = 1e-2});
@@ -35,7 +35,7 @@ TEST_SUITE("optim") {
     optim::Adam<double> wd(m2, {.lr = 1e-3, .beta1 = 0.8, .beta2 = 0.99, .eps = 1e-6, .weight_decay = 0.1});
     testing::check_three_steps(m2, wd, "adam_wd");
   }
-  TEST_CASE("Adam rejects bad options; zero_grad clears gradients") {
+  TEST_CASE("Adam rejects bad options, zero_grad clears gradients") {
     testing::TwoParams m;
     CHECK_THROWS_AS(optim::Adam<double>(m, {.lr = -1}), ValueError);
     CHECK_THROWS_AS(optim::Adam<double>(m, {.beta1 = 1.0}), ValueError);

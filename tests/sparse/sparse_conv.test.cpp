@@ -178,6 +178,36 @@ TEST_SUITE("sparse") {
     CHECK(testing::max_rel_diff(gw2, gw1, 1e-2) < 1e-4);
   }
 
+  TEST_CASE("kernel maps built from per-sample tables equal a brute-force search (interleaved samples)") {
+    const auto c = random_coords(4, {300, 1, 200, 120}, 14, 17);  // sample 1: a single voxel
+    sparse::CoordinateManager<3> mgr(c);
+    mgr.strided(1, 2);
+    auto check = [&](int in_s, int out_s, int kernel, bool same) {
+      const auto& in = mgr.map(in_s);
+      const auto& out = mgr.map(out_s);
+      const auto km = sparse::build_kernel_map(in, out, kernel, in_s, same);
+      REQUIRE(km.volume == sparse::kernel_volume(kernel, 3));
+      for (int k = 0; k < km.volume; ++k) {
+        const auto d = sparse::kernel_offset<3>(k, kernel, in_s);
+        std::vector<std::pair<std::int32_t, std::int32_t>> want, got;
+        for (index_t o = 0; o < out.size(); ++o) {
+          std::array<std::int32_t, 4> q{out.row(o)[0], out.row(o)[1] + d[0], out.row(o)[2] + d[1], out.row(o)[3] + d[2]};
+          const std::int32_t r = in.find(q);
+          if (r >= 0) want.emplace_back(r, std::int32_t(o));
+        }
+        for (index_t i = 0; i < km.pairs(k); ++i) got.emplace_back(km.in(k)[i], km.out(k)[i]);
+        std::sort(want.begin(), want.end());
+        std::sort(got.begin(), got.end());
+        CHECK_MESSAGE(got == want, "kernel ", kernel, " index ", k, " strides ", in_s, " -> ", out_s);
+      }
+    };
+    check(1, 1, 3, true);
+    check(1, 1, 5, true);
+    check(2, 2, 3, true);
+    check(1, 2, 3, false);
+    check(1, 1, 2, true);  // even kernel on one map: not symmetric
+  }
+
   TEST_CASE("bad kernel shapes are reported") {
     Context<float> ctx;
     auto c = random_coords(1, {10}, 8, 1);

@@ -81,7 +81,7 @@ std::vector<float> weights(Model& m) {
 }  // namespace
 
 TEST_SUITE("train") {
-  TEST_CASE("trainer: validation AR@1 rises well above chance; log.jsonl and checkpoints written") {
+  TEST_CASE("trainer: validation AR@1 rises well above chance, log.jsonl and checkpoints written") {
     const Toy train = make_toy(100, 3, 1, 0.3), test = make_toy(100, 2, 2, 0.3);
     Rng init(3);
     Model model(init);

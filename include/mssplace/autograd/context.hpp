@@ -7,6 +7,12 @@
 //
 // Gradient contract: a node's backward ADDS into its inputs' gradients
 // (grad_sink), never overwrites, so a value used twice gets both terms.
+//
+// Memory: only values that need a gradient go on the tape. Any other value
+// (everything under NoGradGuard, inputs without requires_grad, frozen params,
+// ops on such values) is held by its Vars alone, with no node and no closure,
+// so each activation is freed when its last Var dies. An eval forward then
+// peaks at its live set, not at the sum of all its activations.
 #include <cstdint>
 #include <deque>
 #include <memory>
@@ -30,12 +36,17 @@ class Var {
  public:
   using scalar_type = T;
   Var() = default;
+  /// A value on the tape (node id of generation gen).
   Var(Context<T>* ctx, std::int32_t id, std::uint32_t gen) : ctx_(ctx), id_(id), gen_(gen) {}
+  /// A value off the tape: it needs no gradient, so this handle owns it.
+  Var(Context<T>* ctx, Tensor<T> held) : ctx_(ctx), held_(std::move(held)) {}
 
   bool defined() const { return ctx_ != nullptr; }
   Context<T>& context() const { return *ctx_; }
+  /// Node id on the tape, or -1 for a value held off the tape.
   std::int32_t id() const { return id_; }
   std::uint32_t generation() const { return gen_; }
+  bool on_tape() const { return id_ >= 0; }
 
   const Tensor<T>& value() const;
   const Shape& shape() const { return value().shape(); }
@@ -53,6 +64,9 @@ class Var {
   Context<T>* ctx_ = nullptr;
   std::int32_t id_ = -1;
   std::uint32_t gen_ = 0;
+  Tensor<T> held_;  // the value when off the tape (shared storage, like torch)
+
+  friend class Context<T>;
 };
 
 namespace detail {
@@ -95,18 +109,18 @@ class Context {
 
   /// A leaf value; requires_grad asks for its gradient after backward().
   Var<T> input(Tensor<T> value, bool requires_grad = false) {
+    if (!(requires_grad && grad_enabled_)) return off_tape(std::move(value), "input");
     auto& n = push(std::move(value), "input");
-    n.requires_grad = requires_grad && grad_enabled_;
+    n.requires_grad = true;
     return last();
   }
   /// A leaf bound to a Param: gradients accumulate straight into p.grad.
   Var<T> param(Param<T>& p) {
+    if (!(p.trainable && grad_enabled_)) return off_tape(p.value, "param");
     auto& n = push(p.value, "param");
-    n.requires_grad = p.trainable && grad_enabled_;
-    if (n.requires_grad) {
-      if (!p.grad.defined() || !(p.grad.shape() == p.value.shape())) p.grad = Tensor<T>(p.value.shape());
-      n.grad = p.grad;  // shared storage
-    }
+    n.requires_grad = true;
+    if (!p.grad.defined() || !(p.grad.shape() == p.value.shape())) p.grad = Tensor<T>(p.value.shape());
+    n.grad = p.grad;  // shared storage
     return last();
   }
 
@@ -118,9 +132,10 @@ class Context {
     bool needs = false;
     if (grad_enabled_)
       for (const Var<T>& v : inputs) needs = needs || requires_grad(v);
+    if (!needs) return off_tape(std::move(value), op);  // the closure (and what it captured) dies here
     auto& n = push(std::move(value), op);
-    n.requires_grad = needs;
-    if (needs) n.backward = std::make_unique<detail::Backward<T, std::decay_t<F>>>(std::forward<F>(backward));
+    n.requires_grad = true;
+    n.backward = std::make_unique<detail::Backward<T, std::decay_t<F>>>(std::forward<F>(backward));
     return last();
   }
   /// Like record, for ops whose inputs are a run-time list (sum, concat, stack).
@@ -129,14 +144,16 @@ class Context {
     bool needs = false;
     if (grad_enabled_)
       for (const Var<T>& v : inputs) needs = needs || requires_grad(v);
+    if (!needs) return off_tape(std::move(value), op);  // the closure (and what it captured) dies here
     auto& n = push(std::move(value), op);
-    n.requires_grad = needs;
-    if (needs) n.backward = std::make_unique<detail::Backward<T, std::decay_t<F>>>(std::forward<F>(backward));
+    n.requires_grad = true;
+    n.backward = std::make_unique<detail::Backward<T, std::decay_t<F>>>(std::forward<F>(backward));
     return last();
   }
 
   /// Gradient tensor of v to accumulate into, or nullptr when v needs none.
   Tensor<T>* grad_sink(const Var<T>& v) {
+    if (!v.on_tape()) return nullptr;
     auto& n = node(v);
     if (!n.requires_grad) return nullptr;
     if (!n.grad.defined()) n.grad = Tensor<T>(n.value.shape());
@@ -145,10 +162,10 @@ class Context {
 
   /// Reverse pass from root. seed defaults to ones (d root / d root).
   void backward(const Var<T>& root, Tensor<T> seed = {}) {
-    auto& r = node(root);
-    MSSPLACE_CHECK(r.requires_grad, Error,
+    MSSPLACE_CHECK(root.on_tape() && node(root).requires_grad, Error,
                    "backward: the root does not depend on any value that requires a gradient "
                    "(was it computed under NoGrad, or from inputs without requires_grad?)");
+    auto& r = node(root);
     if (!seed.defined()) seed = Tensor<T>::full(r.value.shape(), T(1));
     check_shape("backward", "seed gradient", seed.shape(), r.value.shape());
     if (!r.grad.defined()) r.grad = Tensor<T>(r.value.shape());
@@ -162,17 +179,28 @@ class Context {
     }
   }
 
-  /// Drops the whole tape (call between steps). Existing Vars become invalid.
+  /// Drops the whole tape (call between steps). Vars on the tape become
+  /// invalid; values held off the tape stay readable.
   void clear() {
     nodes_.clear();
     ++generation_;
   }
+  /// Number of nodes on the tape (values that need a gradient).
   std::size_t size() const { return nodes_.size(); }
 
   // -- access used by Var and ops ---------------------------------------
-  const Tensor<T>& value(const Var<T>& v) { return node(v).value; }
-  bool requires_grad(const Var<T>& v) { return node(v).requires_grad; }
-  const Tensor<T>& grad(const Var<T>& v) { return node(v).grad; }
+  const Tensor<T>& value(const Var<T>& v) { return v.on_tape() ? node(v).value : held(v); }
+  bool requires_grad(const Var<T>& v) {
+    if (v.on_tape()) return node(v).requires_grad;
+    held(v);  // still checks that v belongs to this Context
+    return false;
+  }
+  const Tensor<T>& grad(const Var<T>& v) {
+    static const Tensor<T> none;  // off the tape: never a gradient
+    if (v.on_tape()) return node(v).grad;
+    held(v);
+    return none;
+  }
 
  private:
   detail::Node<T>& push(Tensor<T> value, const char* op) {
@@ -182,6 +210,14 @@ class Context {
     n.value = std::move(value);
     n.op = op;
     return n;
+  }
+  Var<T> off_tape(Tensor<T> value, const char* op) {
+    MSSPLACE_CHECK(value.defined(), Error, op, ": recorded an undefined tensor");
+    return Var<T>(this, std::move(value));
+  }
+  const Tensor<T>& held(const Var<T>& v) const {
+    MSSPLACE_CHECK(v.defined() && &v.context() == this, Error, "Var used with a different Context");
+    return v.held_;
   }
   Var<T> last() { return Var<T>(this, static_cast<std::int32_t>(nodes_.size() - 1), generation_); }
   detail::Node<T>& node(const Var<T>& v) {

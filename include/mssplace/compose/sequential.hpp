@@ -104,9 +104,13 @@ struct Carry {
   C& ctx;
   X value;
 };
+/// The fold's temporaries all live until the chain returns, so each step drops its input as
+/// soon as the layer is done: without a tape (eval) that activation is then freed at once.
 template <class C, class X, class L>
 Carry<C, typename L::output_type> operator>>(Carry<C, X>&& c, L& layer) {
-  return {c.ctx, layer.forward(c.ctx, c.value)};
+  Carry<C, typename L::output_type> next{c.ctx, layer.forward(c.ctx, c.value)};
+  { X done = std::move(c.value); }
+  return next;
 }
 
 template <class... Ls>

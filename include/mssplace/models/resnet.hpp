@@ -22,6 +22,7 @@
 #include "mssplace/layers/activation.hpp"
 #include "mssplace/layers/batch_norm.hpp"
 #include "mssplace/layers/conv2d.hpp"
+#include "mssplace/ops/conv2d_fused.hpp"
 #include "mssplace/layers/init.hpp"
 #include "mssplace/layers/pool2d.hpp"
 #include "mssplace/ops/activation.hpp"
@@ -70,12 +71,29 @@ struct BasicBlock {
 
   /// [N, Cin, H, W] -> [N, Cout, floor((H - 1) / Stride) + 1, floor((W - 1) / Stride) + 1].
   output_type forward(Context<T>& ctx, const input_type& x) {
+    if (!ctx.training() && !ctx.grad_enabled()) return forward_folded(ctx, x);
     Var<T> y = ops::relu(bn1.forward(ctx, conv1.forward(ctx, x)));
     y = bn2.forward(ctx, conv2.forward(ctx, y));
     if constexpr (has_downsample)
       return ops::relu(ops::add(y, downsample.forward(ctx, x)));
     else
       return ops::relu(ops::add(y, x));
+  }
+
+  /// Eval without gradients: each conv + BatchNorm (+ shortcut) + ReLU as one fused op
+  /// (BatchNorm folded into the weights, ops/conv2d_fused.hpp); same values up to rounding.
+  output_type forward_folded(Context<T>& ctx, const input_type& x) {
+    auto fused = [&](const auto& conv, const auto& bn, const Var<T>& in, const Var<T>* res, bool relu) {
+      return ops::conv2d_bn_eval(ctx, in, conv.weight.value, bn.weight.value, bn.bias.value, bn.running_mean.value,
+                                 bn.running_var.value, res, relu, {conv.opt.stride, conv.opt.padding}, {bn.opt.eps});
+    };
+    const Var<T> y = fused(conv1, bn1, x, nullptr, true);
+    if constexpr (has_downsample) {
+      const Var<T> s = fused(downsample.template get<0>(), downsample.template get<1>(), x, nullptr, false);
+      return fused(conv2, bn2, y, &s, true);
+    } else {
+      return fused(conv2, bn2, y, &x, true);
+    }
   }
 
   template <class V>

@@ -6,6 +6,8 @@
 //          running_var  = (1-m) running_var  + m var * M/(M-1)   (unbiased);
 //   eval:  mu, var = running_mean, running_var (constants).
 //   y = (x - mu) / sqrt(var + eps) * weight[c] + bias[c].
+// [N, C] (also the sparse engine's feature matrices) runs row by row, vectorised over
+// channels, with the train statistics in one pass (E[x^2] - mu^2 in double).
 #include <cmath>
 #include <vector>
 
@@ -31,46 +33,50 @@ struct BnGeom {
   index_t N, C, S;
 };
 
-/// Per-channel sums acc[2c], acc[2c+1] += f(c, offset, len) over every
-/// contiguous run of channel c. f(c, off, len, double* acc2). Deterministic.
+/// [N, C, S] with S > 1: per-channel sums acc[2c], acc[2c+1] += f(c, offset, len) over
+/// every contiguous run of channel c. f(c, off, len, double* acc2). Deterministic.
 template <class F>
 std::vector<double> bn_reduce(const BnGeom& g, F&& f) {
   std::vector<double> acc(static_cast<std::size_t>(2 * g.C), 0.0);
-  if (g.S > 1) {
-    parallel_for(0, g.C, [&](index_t c) {
-      for (index_t n = 0; n < g.N; ++n) f(c, (n * g.C + c) * g.S, g.S, &acc[static_cast<std::size_t>(2 * c)]);
-    });
-    return acc;
-  }
-  // [N, C]: rows are contiguous, so each thread sums a block of rows.
-  std::vector<std::vector<double>> part(static_cast<std::size_t>(std::max(1, num_threads())));
-  const int nt = parallel_chunks(
-      g.N,
-      [&](int t, index_t lo, index_t hi) {
-        auto& a = part[static_cast<std::size_t>(t)];
-        a.assign(static_cast<std::size_t>(2 * g.C), 0.0);
-        for (index_t n = lo; n < hi; ++n)
-          for (index_t c = 0; c < g.C; ++c) f(c, n * g.C + c, 1, &a[static_cast<std::size_t>(2 * c)]);
-      },
-      4096 / std::max<index_t>(1, g.C) + 1);
-  for (int t = 0; t < nt; ++t)
-    for (std::size_t i = 0; i < acc.size(); ++i) acc[i] += part[static_cast<std::size_t>(t)][i];
+  parallel_for(0, g.C, [&](index_t c) {
+    for (index_t n = 0; n < g.N; ++n) f(c, (n * g.C + c) * g.S, g.S, &acc[static_cast<std::size_t>(2 * c)]);
+  });
   return acc;
 }
 
-/// Runs f(c, offset, len) over every contiguous run of every channel, in parallel.
+/// [N, C] (S = 1): channel runs have length 1, so the kernels go row by row instead
+/// (vectorised over channels). f(row, double* s, double* q) adds row's terms to the
+/// per-channel sums s[c], q[c]; returns them as acc[2c], acc[2c+1] like bn_reduce.
+/// One block of rows per thread, partials combined in thread order: deterministic.
+template <class F>
+std::vector<double> bn_row_reduce(const BnGeom& g, F&& f) {
+  const auto C = static_cast<std::size_t>(g.C);
+  std::vector<std::vector<double>> part(static_cast<std::size_t>(std::max(1, num_threads())));
+  const int nt = parallel_chunks(g.N, [&](int t, index_t lo, index_t hi) {
+    auto& a = part[static_cast<std::size_t>(t)];
+    a.assign(2 * C, 0.0);
+    for (index_t n = lo; n < hi; ++n) f(n, a.data(), a.data() + C);
+  }, 2048);
+  std::vector<double> acc(2 * C, 0.0);
+  for (int t = 0; t < nt; ++t)
+    for (std::size_t c = 0; c < C; ++c) {
+      acc[2 * c] += part[static_cast<std::size_t>(t)][c];
+      acc[2 * c + 1] += part[static_cast<std::size_t>(t)][C + c];
+    }
+  return acc;
+}
+/// [N, C]: runs f(row) for every row, in parallel.
+template <class F>
+void bn_row_apply(const BnGeom& g, F&& f) {
+  parallel_chunks(g.N, [&](int, index_t lo, index_t hi) {
+    for (index_t n = lo; n < hi; ++n) f(n);
+  }, 2048);
+}
+
+/// [N, C, S] with S > 1: runs f(c, offset, len) over every contiguous run of every channel, in parallel.
 template <class F>
 void bn_apply(const BnGeom& g, F&& f) {
-  if (g.S > 1) {
-    parallel_for(0, g.N * g.C, [&](index_t nc) { f(nc % g.C, nc * g.S, g.S); });
-    return;
-  }
-  parallel_for(
-      0, g.N,
-      [&](index_t n) {
-        for (index_t c = 0; c < g.C; ++c) f(c, n * g.C + c, 1);
-      },
-      4096 / std::max<index_t>(1, g.C) + 1);
+  parallel_for(0, g.N * g.C, [&](index_t nc) { f(nc % g.C, nc * g.S, g.S); });
 }
 
 }  // namespace detail
@@ -106,7 +112,25 @@ Var<T> batch_norm(const Var<T>& x, const Var<T>& weight, const Var<T>& bias, Ten
 
   // Per-channel mean and inverse std (double), and the affine map y = a x + b.
   std::vector<double> mean(static_cast<std::size_t>(C)), istd(static_cast<std::size_t>(C));
-  if (train) {
+  if (train && g.S == 1) {
+    // One pass: var = E[x^2] - mean^2, accumulated in double.
+    auto s = detail::bn_row_reduce(g, [&](index_t n, double* s1, double* s2) {
+      const T* x = xp + n * C;
+      for (index_t c = 0; c < C; ++c) {
+        s1[c] += x[c];
+        s2[c] += double(x[c]) * x[c];
+      }
+    });
+    const double m = o.momentum;
+    for (index_t c = 0; c < C; ++c) {
+      const auto k = static_cast<std::size_t>(c);
+      mean[k] = s[2 * k] / double(M);
+      const double var = std::max(0.0, s[2 * k + 1] / double(M) - mean[k] * mean[k]);
+      istd[k] = 1.0 / std::sqrt(var + o.eps);
+      running_mean[c] = static_cast<T>((1 - m) * double(running_mean[c]) + m * mean[k]);
+      running_var[c] = static_cast<T>((1 - m) * double(running_var[c]) + m * var * double(M) / double(M - 1));
+    }
+  } else if (train) {
     auto s1 = detail::bn_reduce(g, [&](index_t, index_t off, index_t len, double* a) {
       a[0] += static_cast<double>(detail::CUArray<T>(xp + off, len).sum());
     });
@@ -138,10 +162,18 @@ Var<T> batch_norm(const Var<T>& x, const Var<T>& weight, const Var<T>& bias, Ten
   }
   Tensor<T> out = Tensor<T>::empty(xs);
   T* yp = out.data();
-  detail::bn_apply(g, [&](index_t c, index_t off, index_t len) {
-    const auto k = static_cast<std::size_t>(c);
-    detail::UArray<T>(yp + off, len) = detail::CUArray<T>(xp + off, len) * a[k] + b[k];
-  });
+  if (g.S == 1) {
+    detail::bn_row_apply(g, [&, C](index_t n) {
+      const T* x = xp + n * C;
+      T* y = yp + n * C;
+      for (index_t c = 0; c < C; ++c) y[c] = x[c] * a[static_cast<std::size_t>(c)] + b[static_cast<std::size_t>(c)];
+    });
+  } else {
+    detail::bn_apply(g, [&](index_t c, index_t off, index_t len) {
+      const auto k = static_cast<std::size_t>(c);
+      detail::UArray<T>(yp + off, len) = detail::CUArray<T>(xp + off, len) * a[k] + b[k];
+    });
+  }
 
   const Tensor<T> wv = weight.value();
   auto backward = [x, weight, bias, xv, wv, g, M, train, mean = std::move(mean), istd = std::move(istd)](
@@ -152,11 +184,20 @@ Var<T> batch_norm(const Var<T>& x, const Var<T>& weight, const Var<T>& bias, Ten
     const T* xp = xv.data();
     const T* gp = gy.data();
     // sums[2c] = sum g, sums[2c+1] = sum g*(x - mu)
-    auto sums = detail::bn_reduce(g, [&](index_t ch, index_t off, index_t len, double* a) {
-      const T mu = static_cast<T>(mean[static_cast<std::size_t>(ch)]);
+    std::vector<T> mu(mean.size());
+    for (std::size_t k = 0; k < mu.size(); ++k) mu[k] = static_cast<T>(mean[k]);
+    const index_t C = g.C;
+    auto sums = g.S == 1 ? detail::bn_row_reduce(g, [&](index_t n, double* s1, double* s2) {
+      const T* x = xp + n * C;
+      const T* gr = gp + n * C;
+      for (index_t c = 0; c < C; ++c) {
+        s1[c] += gr[c];
+        s2[c] += double(gr[c]) * double(x[c] - mu[static_cast<std::size_t>(c)]);
+      }
+    }) : detail::bn_reduce(g, [&](index_t ch, index_t off, index_t len, double* a) {
       const auto gg = detail::CUArray<T>(gp + off, len);
       a[0] += static_cast<double>(gg.sum());
-      a[1] += static_cast<double>((gg * (detail::CUArray<T>(xp + off, len) - mu)).sum());
+      a[1] += static_cast<double>((gg * (detail::CUArray<T>(xp + off, len) - mu[static_cast<std::size_t>(ch)])).sum());
     });
     for (index_t ch = 0; ch < g.C; ++ch) {
       const auto k = static_cast<std::size_t>(ch);
@@ -180,11 +221,22 @@ Var<T> batch_norm(const Var<T>& x, const Var<T>& weight, const Var<T>& bias, Ten
       }
     }
     T* dxp = gx->data();
+    if (g.S == 1) {
+      detail::bn_row_apply(g, [&](index_t n) {
+        const T* x = xp + n * C;
+        const T* gr = gp + n * C;
+        T* dx = dxp + n * C;
+        for (index_t c = 0; c < C; ++c) {
+          const auto k = static_cast<std::size_t>(c);
+          dx[c] += gr[c] * k1[k] + (x[c] - mu[k]) * k2[k] + k3[k];
+        }
+      });
+      return;
+    }
     detail::bn_apply(g, [&](index_t ch, index_t off, index_t len) {
       const auto k = static_cast<std::size_t>(ch);
-      const T mu = static_cast<T>(mean[k]);
       detail::UArray<T>(dxp + off, len) +=
-          detail::CUArray<T>(gp + off, len) * k1[k] + (detail::CUArray<T>(xp + off, len) - mu) * k2[k] + k3[k];
+          detail::CUArray<T>(gp + off, len) * k1[k] + (detail::CUArray<T>(xp + off, len) - mu[k]) * k2[k] + k3[k];
     });
   };
   return ctx.record("batch_norm", std::move(out), {x, weight, bias}, std::move(backward));

@@ -9,6 +9,8 @@
 // without im2col. When the batch has at least as many items as threads the
 // items are split across the OpenMP pool and each GEMM runs single-threaded;
 // otherwise items run in turn and each GEMM uses the whole pool.
+// 3x3 stride-1 convs with enough channels take Winograd F(2x2, 3x3) instead
+// (ops/winograd.hpp; the rule is use_winograd below).
 #include <algorithm>
 #include <cstring>
 #include <type_traits>
@@ -17,6 +19,7 @@
 #include "mssplace/autograd/context.hpp"
 #include "mssplace/core/parallel.hpp"
 #include "mssplace/ops/gemm.hpp"
+#include "mssplace/ops/winograd.hpp"
 
 namespace mssplace::ops {
 
@@ -129,6 +132,76 @@ int for_batch_items(index_t N, F&& f) {
   return 1;
 }
 
+/// Which algorithm conv2d uses; tests and benchmarks force one path.
+enum class ConvAlgo { automatic, im2col, winograd };
+inline ConvAlgo& conv_algorithm() {
+  static ConvAlgo v = ConvAlgo::automatic;
+  return v;
+}
+
+/// Winograd F(2x2, 3x3) needs a 3x3 stride-1 kernel. Automatic rule: Winograd
+/// once both channel counts reach winograd_min_channels. Measured at 64, 128
+/// and 256 channels (0.70-0.93 of oneDNN vs 1.14-1.30 for im2col, 1 thread,
+/// docs/performance.md); 16 is a conservative floor (not measured) below which
+/// the 16 GEMMs get too thin to amortise the transforms.
+inline index_t& winograd_min_channels() {
+  static index_t v = 16;
+  return v;
+}
+inline bool use_winograd(const ConvGeom& g) {
+  if (g.kh != 3 || g.kw != 3 || g.stride != 1) return false;
+  if (conv_algorithm() != ConvAlgo::automatic) return conv_algorithm() == ConvAlgo::winograd;
+  return std::min(g.Cin, g.Cout) >= winograd_min_channels();
+}
+inline winograd::Geom winograd_geom(const ConvGeom& g) {
+  return {g.N, g.Cin, g.H, g.W, g.Cout, g.pad, g.Ho, g.Wo};
+}
+
+/// conv2d through Winograd (derivations in ops/winograd.hpp). U = G g G^T is
+/// computed once per call and kept for backward (16/9 of the weights).
+template <class T>
+Var<T> conv2d_winograd(const Var<T>& x, const Var<T>& w, const Var<T>* bias, const ConvGeom& cg) {
+  const winograd::Geom g = winograd_geom(cg);
+  const Tensor<T> xv = x.value();
+  Tensor<T> U = Tensor<T>::empty(Shape{16, g.O, g.C});
+  winograd::weight_transform(w.value().data(), g.O, g.C, U.data());
+  Tensor<T> out = Tensor<T>::empty(Shape{g.N, g.O, g.Ho, g.Wo});
+  const T* bp = bias ? bias->value().data() : nullptr;
+  for_batch_items(g.N, [&](int, index_t lo, index_t hi) {
+    winograd::forward(xv.data(), U.data(), bp, g, lo, hi, out.data());
+  });
+
+  auto backward = [x, w, xv, U, g](Context<T>& c, const Tensor<T>& gy, Tensor<T>* gb) {
+    Tensor<T>* gx = c.grad_sink(x);
+    Tensor<T>* gw = c.grad_sink(w);
+    const index_t P = g.Ho * g.Wo;
+    if (gb)
+      for (index_t n = 0; n < g.N; ++n)
+        for (index_t o = 0; o < g.O; ++o)
+          (*gb)[o] += Eigen::Map<const Eigen::Array<T, Eigen::Dynamic, 1>>(gy.data() + (n * g.O + o) * P, P).sum();
+    if (!gx && !gw) return;
+    // Per-thread partial dU (combined in thread order: deterministic).
+    std::vector<Tensor<T>> du(static_cast<std::size_t>(std::max(1, num_threads())));
+    const int nt = for_batch_items(g.N, [&](int tid, index_t lo, index_t hi) {
+      T* dU = nullptr;
+      if (gw) {
+        du[static_cast<std::size_t>(tid)] = Tensor<T>(U.shape());
+        dU = du[static_cast<std::size_t>(tid)].data();
+      }
+      winograd::backward(xv.data(), gy.data(), U.data(), g, lo, hi, dU, gx ? gx->data() : nullptr);
+    });
+    if (!gw) return;
+    for (int t = 1; t < nt; ++t) du[0].array() += du[static_cast<std::size_t>(t)].array();
+    winograd::weight_transform_adjoint(du[0].data(), g.O, g.C, gw->data());
+  };
+  if (!bias)
+    return x.context().record("conv2d", std::move(out), {x, w},
+                              [backward](Context<T>& c, const Tensor<T>& gy) { backward(c, gy, nullptr); });
+  Var<T> b = *bias;
+  return x.context().record("conv2d", std::move(out), {x, w, b},
+                            [backward, b](Context<T>& c, const Tensor<T>& gy) { backward(c, gy, c.grad_sink(b)); });
+}
+
 }  // namespace detail
 
 /// x [N, Cin, H, W], w [Cout, Cin, kh, kw], bias [Cout] or nullptr -> [N, Cout, Ho, Wo].
@@ -153,6 +226,7 @@ Var<T> conv2d(const Var<T>& x, const Var<T>& w, const std::type_identity_t<Var<T
                  " with padding ", g.pad, " is smaller than the kernel ", w.shape().str());
   g.Ho = (g.H + 2 * g.pad - g.kh) / g.stride + 1;
   g.Wo = (g.W + 2 * g.pad - g.kw) / g.stride + 1;
+  if (detail::use_winograd(g)) return detail::conv2d_winograd(x, w, bias, g);
 
   auto& ctx = x.context();
   const Tensor<T> xv = x.value(), wv = w.value();

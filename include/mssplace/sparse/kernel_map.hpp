@@ -94,38 +94,109 @@ inline KernelMap assemble(int volume, std::vector<std::vector<std::int32_t>>& in
 }
 }  // namespace detail
 
+namespace detail {
+/// Rows of a map grouped by batch index, row order kept (counting sort): sample b owns
+/// rows[first[b], first[b + 1]).
+template <int D>
+void group_by_sample(const CoordinateMap<D>& m, int batch, std::vector<index_t>& first, std::vector<std::int32_t>& rows) {
+  first.assign(static_cast<std::size_t>(batch) + 1, 0);
+  for (index_t r = 0; r < m.size(); ++r) ++first[static_cast<std::size_t>(m.batch_of(r)) + 1];
+  for (int b = 0; b < batch; ++b) first[static_cast<std::size_t>(b) + 1] += first[static_cast<std::size_t>(b)];
+  std::vector<index_t> pos(first.begin(), first.end() - 1);
+  rows.resize(static_cast<std::size_t>(m.size()));
+  for (index_t r = 0; r < m.size(); ++r) rows[static_cast<std::size_t>(pos[static_cast<std::size_t>(m.batch_of(r))]++)] = static_cast<std::int32_t>(r);
+}
+template <int D>
+int num_samples(const CoordinateMap<D>& m) {
+  std::int32_t b = -1;
+  for (index_t r = 0; r < m.size(); ++r) b = std::max(b, m.batch_of(r));
+  return b + 1;
+}
+}  // namespace detail
+
 /// Forward-convolution kernel map: pairs (in, out) with in = out + delta_k, delta at
 /// offset stride `s` (the input map's stride). `same` says in_map and out_map are one map.
+/// Pairs of each k come in sample order, then output row order.
+///
+/// Lookups go to one small hash table per sample (built here from the input rows of that
+/// sample): a few hundred KiB stay in L2, while a table of the whole batch (tens of MiB at
+/// batch 128) misses cache on nearly every lookup and made map building superlinear in
+/// the batch size. Work is split into pieces of output rows of one sample; threads take
+/// contiguous runs of pieces, so concatenating their lists in thread order keeps the order.
 template <int D>
 KernelMap build_kernel_map(const CoordinateMap<D>& in_map, const CoordinateMap<D>& out_map, int kernel, int s,
                            bool same) {
   constexpr int W = D + 1;
+  constexpr index_t piece_rows = 1024;
   const int V = kernel_volume(kernel, D);
-  std::vector<std::vector<std::int32_t>> in(static_cast<std::size_t>(V)), out(static_cast<std::size_t>(V));
   const index_t n_out = out_map.size();
   const bool symmetric = same && kernel % 2 == 1;
   const int center = (V - 1) / 2;
-  const int n_tasks = symmetric ? center : V;
-  // Lookups for one kernel index over all output rows.
-  auto scan = [&](int k) {
-    const auto d = kernel_offset<D>(k, kernel, s);
-    auto& ik = in[static_cast<std::size_t>(k)];
-    auto& ok = out[static_cast<std::size_t>(k)];
-    ik.reserve(static_cast<std::size_t>(n_out / 4 + 16));
-    ok.reserve(static_cast<std::size_t>(n_out / 4 + 16));
+  const int n_scan = symmetric ? center : V;  // symmetric: the other half are the swapped pairs
+  std::vector<std::array<std::int32_t, D>> delta(static_cast<std::size_t>(n_scan));
+  for (int k = 0; k < n_scan; ++k) delta[static_cast<std::size_t>(k)] = kernel_offset<D>(k, kernel, s);
+
+  const int batch = std::max(detail::num_samples(in_map), detail::num_samples(out_map));
+  std::vector<index_t> in_first, out_first;
+  std::vector<std::int32_t> in_by_sample, out_by_sample;
+  detail::group_by_sample(in_map, batch, in_first, in_by_sample);
+  detail::group_by_sample(out_map, batch, out_first, out_by_sample);
+  const bool per_sample = batch > 1;  // one sample: in_map itself is the table
+  std::vector<CoordinateMap<D>> tables(per_sample ? static_cast<std::size_t>(batch) : 0);
+  parallel_for(0, static_cast<std::int64_t>(tables.size()), [&](std::int64_t b) {
+    auto& t = tables[static_cast<std::size_t>(b)];
+    const index_t lo = in_first[static_cast<std::size_t>(b)], hi = in_first[static_cast<std::size_t>(b) + 1];
+    t.reserve(hi - lo);
+    for (index_t i = lo; i < hi; ++i) t.insert(in_map.row(in_by_sample[static_cast<std::size_t>(i)]));
+  });
+  struct Piece {
+    int b;
+    index_t lo, hi;  // range of out_by_sample
+  };
+  std::vector<Piece> pieces;
+  for (int b = 0; b < batch; ++b)
+    for (index_t lo = out_first[static_cast<std::size_t>(b)]; lo < out_first[static_cast<std::size_t>(b) + 1]; lo += piece_rows)
+      pieces.push_back({b, lo, std::min(lo + piece_rows, out_first[static_cast<std::size_t>(b) + 1])});
+
+  using Lists = std::vector<std::vector<std::int32_t>>;
+  const auto nt = static_cast<std::size_t>(std::max(1, num_threads()));
+  std::vector<Lists> tin(nt, Lists(static_cast<std::size_t>(V))), tout(nt, Lists(static_cast<std::size_t>(V)));
+  const int used = parallel_chunks(static_cast<std::int64_t>(pieces.size()), [&](int t, std::int64_t lo, std::int64_t hi) {
+    if (lo >= hi) return;
+    auto& ik = tin[static_cast<std::size_t>(t)];
+    auto& ok = tout[static_cast<std::size_t>(t)];
+    const auto guess = static_cast<std::size_t>((pieces[static_cast<std::size_t>(hi - 1)].hi - pieces[static_cast<std::size_t>(lo)].lo) / 4 + 16);
+    for (int k = 0; k < n_scan; ++k) {
+      ik[static_cast<std::size_t>(k)].reserve(guess);
+      ok[static_cast<std::size_t>(k)].reserve(guess);
+    }
     std::array<std::int32_t, W> q;
-    for (index_t o = 0; o < n_out; ++o) {
-      const std::int32_t* c = out_map.row(o);
-      q[0] = c[0];
-      for (int a = 0; a < D; ++a) q[static_cast<std::size_t>(a) + 1] = c[a + 1] + d[static_cast<std::size_t>(a)];
-      const std::int32_t r = in_map.find(q.data());
-      if (r >= 0) {
-        ik.push_back(r);
-        ok.push_back(static_cast<std::int32_t>(o));
+    for (std::int64_t p = lo; p < hi; ++p) {
+      const Piece& pc = pieces[static_cast<std::size_t>(p)];
+      const CoordinateMap<D>& table = per_sample ? tables[static_cast<std::size_t>(pc.b)] : in_map;
+      const std::int32_t* global = in_by_sample.data() + in_first[static_cast<std::size_t>(pc.b)];  // local row -> map row
+      for (index_t i = pc.lo; i < pc.hi; ++i) {
+        const std::int32_t o = out_by_sample[static_cast<std::size_t>(i)];
+        const std::int32_t* c = out_map.row(o);
+        q[0] = c[0];
+        for (int k = 0; k < n_scan; ++k) {
+          const auto& d = delta[static_cast<std::size_t>(k)];
+          for (int a = 0; a < D; ++a) q[static_cast<std::size_t>(a) + 1] = c[a + 1] + d[static_cast<std::size_t>(a)];
+          const std::int32_t r = table.find(q.data());
+          if (r < 0) continue;
+          ik[static_cast<std::size_t>(k)].push_back(per_sample ? global[r] : r);
+          ok[static_cast<std::size_t>(k)].push_back(o);
+        }
       }
     }
-  };
-  parallel_for(0, n_tasks, [&](std::int64_t k) { scan(static_cast<int>(k)); });
+  });
+  Lists in(static_cast<std::size_t>(V)), out(static_cast<std::size_t>(V));
+  for (int k = 0; k < n_scan; ++k)
+    for (int t = 0; t < used; ++t) {
+      const auto u = static_cast<std::size_t>(k);
+      in[u].insert(in[u].end(), tin[static_cast<std::size_t>(t)][u].begin(), tin[static_cast<std::size_t>(t)][u].end());
+      out[u].insert(out[u].end(), tout[static_cast<std::size_t>(t)][u].begin(), tout[static_cast<std::size_t>(t)][u].end());
+    }
   if (symmetric) {
     // delta_{V-1-k} = -delta_k: in = out - delta_k  <=>  out' = in' + delta_k, the swapped pairs.
     for (int k = 0; k < center; ++k) {

@@ -5,13 +5,15 @@
 //   kernel 1, stride 1     is a plain matmul F W with W [Cin, Cout].
 // Weights are [K^D, Cin, Cout] (x-fastest kernel index), [Cin, Cout] for K = 1.
 //
-// Kernel: gather - GEMM - scatter per kernel index. The kernel indices are split
-// into one bin per thread (largest first onto the least-loaded bin, a fixed
-// rule, so results are deterministic for a given thread count); each bin
-// accumulates into its own buffer (bin 0 into the output), summed afterwards.
-// When every output row has one contribution (strided and transposed k2 s2
-// maps), all bins write the output directly. The identity index of a stride-1
-// map (the centre) is a GEMM on the whole feature matrix, without gathering.
+// Kernel: gather - GEMM - scatter per kernel index. The identity index of a
+// stride-1 map (the centre) is one GEMM on the whole feature matrix, without
+// gathering, run first with every thread. The other indices run one after the
+// other, each split into row blocks over the threads: within one index every
+// output row occurs at most once, so the blocks scatter without conflicts or
+// per-thread buffers, and every output row sums its terms in kernel-index order
+// whatever the thread count. The weight gradient gives each index its own
+// slice: indices are split into bins, one per thread (largest first onto the
+// least-loaded bin, a fixed rule).
 #include <algorithm>
 #include <memory>
 #include <numeric>
@@ -19,7 +21,6 @@
 
 #include "mssplace/core/parallel.hpp"
 #include "mssplace/ops/gemm.hpp"
-#include "mssplace/ops/linear.hpp"
 #include "mssplace/sparse/sparse_tensor.hpp"
 
 namespace mssplace::sparse {
@@ -31,11 +32,11 @@ struct ConvOptions {
 
 namespace detail {
 
-/// Kernel indices per bin: largest pair count first, each onto the least-loaded bin.
+/// Kernel indices other than the identity, per bin: largest pair count first, each onto the least-loaded bin.
 inline std::vector<std::vector<int>> balance(const KernelMap& km, int bins) {
   std::vector<int> order;
   for (int k = 0; k < km.volume; ++k)
-    if (km.pairs(k) > 0) order.push_back(k);
+    if (km.pairs(k) > 0 && k != km.identity_k) order.push_back(k);
   std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return km.pairs(a) > km.pairs(b); });
   std::vector<std::vector<int>> out(static_cast<std::size_t>(bins));
   std::vector<index_t> load(static_cast<std::size_t>(bins), 0);
@@ -48,8 +49,10 @@ inline std::vector<std::vector<int>> balance(const KernelMap& km, int bins) {
   return out;
 }
 
+/// Bins for the weight gradient: one per thread unless the gathered work is small.
 inline int conv_bins(const KernelMap& km, index_t cin, index_t cout) {
-  const double work = double(km.total_pairs()) * double(cin) * double(cout);
+  const index_t gathered = km.total_pairs() - (km.identity_k >= 0 ? km.pairs(km.identity_k) : 0);
+  const double work = double(gathered) * double(cin) * double(cout);
   if (work < 4e5 || in_parallel()) return 1;
   return std::max(1, std::min(num_threads(), km.volume));
 }
@@ -60,7 +63,7 @@ inline void copy_row(const T* __restrict src, T* __restrict dst, index_t n) {
   for (index_t j = 0; j < n; ++j) dst[j] = src[j];
 }
 
-/// Y[dst rows] += (X[src rows] W) for the pairs of one kernel index; scratch holds 2 gathered blocks.
+/// Y[dst rows] += (X[src rows] W) for n pairs of one kernel index; scratch holds 2 gathered blocks.
 template <class T>
 void gemm_pairs(const T* X, index_t cx, const T* Wk, bool transpose_w, index_t cy, T* Y, const std::int32_t* src,
                 const std::int32_t* dst, index_t n, std::vector<T>& scratch) {
@@ -77,48 +80,39 @@ void gemm_pairs(const T* X, index_t cx, const T* Wk, bool transpose_w, index_t c
   }
 }
 
-/// out[n_out, cy] += sum over k of the map's contributions, Y = X W_k (or X W_k^T with
-/// in/out exchanged when backward = true). Parallel over bins of kernel indices.
+/// out[n_dst, cy] (+)= sum over k of the map's contributions, Y = X W_k (or X W_k^T with in/out
+/// exchanged when backward = true). With overwrite, out's prior contents are ignored (the map
+/// must have an identity index, whose GEMM then writes instead of adding).
 template <class T>
-void conv_accumulate(const KernelMap& km, const T* X, index_t cx, const T* W, bool backward, index_t cy, Tensor<T>& out) {
-  const int nb = conv_bins(km, cx, cy);
-  const auto bins = balance(km, nb);
-  const bool direct = backward ? km.in_unique : km.out_unique;
-  const index_t n_dst = out.dim(0);
-  std::vector<Tensor<T>> buf(static_cast<std::size_t>(nb));
-  for (int b = 1; b < nb; ++b)
-    if (!direct) buf[static_cast<std::size_t>(b)] = Tensor<T>(Shape{n_dst, cy});
-  parallel_chunks(nb, [&](int, std::int64_t lo, std::int64_t hi) {
-    static thread_local std::vector<T> scratch;  // reused across calls: no page faults
-    for (std::int64_t b = lo; b < hi; ++b) {
-      T* Y = (b == 0 || direct) ? out.data() : buf[static_cast<std::size_t>(b)].data();
-      for (int k : bins[static_cast<std::size_t>(b)]) {
-        const T* Wk = W + index_t(k) * cx * cy;
-        const std::int32_t* src = backward ? km.out(k) : km.in(k);
-        const std::int32_t* dst = backward ? km.in(k) : km.out(k);
-        if (k == km.identity_k) {  // Y += X W_k on the whole matrix (stride-1 centre)
-          ops::detail::gemm<T>(false, backward, n_dst, cy, cx, T(1), X, cx, Wk, backward ? cx : cy, T(1), Y, cy);
-        } else {
-          gemm_pairs(X, cx, Wk, backward, cy, Y, src, dst, km.pairs(k), scratch);
-        }
-      }
-    }
-  });
-  if (nb > 1 && !direct) {
-    T* o = out.data();
-    const index_t n = out.numel();
-    parallel_chunks(n, [&](int, std::int64_t lo, std::int64_t hi) {
-      for (int b = 1; b < nb; ++b) {
-        const T* s = buf[static_cast<std::size_t>(b)].data();
-        for (std::int64_t i = lo; i < hi; ++i) o[i] += s[i];
-      }
-    }, 1 << 14);
+void conv_accumulate(const KernelMap& km, const T* X, index_t cx, const T* W, bool backward, index_t cy, Tensor<T>& out,
+                     bool overwrite = false) {
+  MSSPLACE_CHECK(!overwrite || km.identity_k >= 0, Error, "sparse conv: overwrite needs an identity kernel index");
+  T* Y = out.data();
+  if (km.identity_k >= 0) {  // Y (+)= X W_k on the whole matrix (stride-1 centre), all threads in BLAS
+    const T* Wk = W + index_t(km.identity_k) * cx * cy;
+    ops::detail::gemm<T>(false, backward, out.dim(0), cy, cx, T(1), X, cx, Wk, backward ? cx : cy,
+                         overwrite ? T(0) : T(1), Y, cy);
+  }
+  // Row blocks of at least ~64 KFLOP per thread, so that small indices stay on one thread.
+  const std::int64_t min_rows = std::max<std::int64_t>(16, (std::int64_t{1} << 16) / std::max<index_t>(1, cx * cy));
+  for (int k = 0; k < km.volume; ++k) {
+    if (k == km.identity_k || km.pairs(k) == 0) continue;
+    const T* Wk = W + index_t(k) * cx * cy;
+    const std::int32_t* src = backward ? km.out(k) : km.in(k);
+    const std::int32_t* dst = backward ? km.in(k) : km.out(k);
+    parallel_chunks(km.pairs(k), [&](int, std::int64_t lo, std::int64_t hi) {
+      static thread_local std::vector<T> scratch;  // reused across calls: no page faults
+      gemm_pairs(X, cx, Wk, backward, cy, Y, src + lo, dst + lo, hi - lo, scratch);
+    }, min_rows);
   }
 }
 
 /// dW_k += X[in rows]^T G[out rows] for every k (each k owns its slice: no conflicts).
 template <class T>
 void conv_weight_grad(const KernelMap& km, const T* X, index_t cin, const T* G, index_t cout, T* dW) {
+  if (km.identity_k >= 0)  // dW_k += X^T G, all threads in BLAS
+    ops::detail::gemm<T>(true, false, cin, cout, km.n_in, T(1), X, cin, G, cout, T(1),
+                         dW + index_t(km.identity_k) * cin * cout, cout);
   const int nb = conv_bins(km, cin, cout);
   const auto bins = balance(km, nb);
   parallel_chunks(nb, [&](int, std::int64_t lo, std::int64_t hi) {
@@ -126,10 +120,6 @@ void conv_weight_grad(const KernelMap& km, const T* X, index_t cin, const T* G, 
     for (std::int64_t b = lo; b < hi; ++b)
       for (int k : bins[static_cast<std::size_t>(b)]) {
         T* dWk = dW + index_t(k) * cin * cout;
-        if (k == km.identity_k) {  // dW_k += X^T G
-          ops::detail::gemm<T>(true, false, cin, cout, km.n_in, T(1), X, cin, G, cout, T(1), dWk, cout);
-          continue;
-        }
         const index_t n = km.pairs(k);
         scratch.resize(static_cast<std::size_t>(n * (cin + cout)));
         T* xg = scratch.data();
@@ -150,12 +140,30 @@ void conv_weight_grad(const KernelMap& km, const T* X, index_t cin, const T* G, 
 template <class T>
 Var<T> kernel_conv(const char* op, const Var<T>& x, const Var<T>& w, std::shared_ptr<const KernelMap> km) {
   const index_t cin = x.dim(1), cout = w.dim(-1);
-  Tensor<T> out(Shape{km->n_out, cout});
+  const bool identity = km->identity_k >= 0;  // its GEMM writes every row: no zero fill needed
+  Tensor<T> out = identity ? Tensor<T>::empty(Shape{km->n_out, cout}) : Tensor<T>(Shape{km->n_out, cout});
   const Tensor<T> xv = x.value(), wv = w.value();
-  conv_accumulate(*km, xv.data(), cin, wv.data(), false, cout, out);
+  conv_accumulate(*km, xv.data(), cin, wv.data(), false, cout, out, identity);
   return x.context().record(op, std::move(out), {x, w}, [x, w, xv, wv, km, cin, cout](Context<T>& c, const Tensor<T>& g) {
     if (auto* gx = c.grad_sink(x)) conv_accumulate(*km, g.data(), cout, wv.data(), true, cin, *gx);
     if (auto* gw = c.grad_sink(w)) conv_weight_grad(*km, xv.data(), cin, g.data(), cout, gw->data());
+  });
+}
+
+/// Kernel size 1, stride 1: Y = X W with W [Cin, Cout] on the feature matrix (one BLAS GEMM;
+/// Eigen's product is several times slower on these tall matrices, above all X^T G).
+/// Backward: dX += G W^T, dW += X^T G.
+template <class T>
+Var<T> pointwise_conv(const Var<T>& x, const Var<T>& w) {
+  const index_t n = x.dim(0), cin = x.dim(1), cout = w.dim(1);
+  const Tensor<T> xv = x.value(), wv = w.value();
+  Tensor<T> out = Tensor<T>::empty(Shape{n, cout});
+  ops::detail::gemm<T>(false, false, n, cout, cin, T(1), xv.data(), cin, wv.data(), cout, T(0), out.data(), cout);
+  return x.context().record("sparse_conv_1x1", std::move(out), {x, w}, [x, w, xv, wv, n, cin, cout](Context<T>& c, const Tensor<T>& g) {
+    if (auto* gx = c.grad_sink(x))
+      ops::detail::gemm<T>(false, true, n, cin, cout, T(1), g.data(), cout, wv.data(), cout, T(1), gx->data(), cin);
+    if (auto* gw = c.grad_sink(w))
+      ops::detail::gemm<T>(true, false, cin, cout, n, T(1), xv.data(), cin, g.data(), cout, T(1), gw->data(), cout);
   });
 }
 
@@ -180,7 +188,7 @@ template <int D, class T>
 SparseTensor<D, T> conv(const SparseTensor<D, T>& x, const Var<T>& w, ConvOptions o = {}) {
   detail::check_weight("sparse::conv", x, w, o.kernel);
   MSSPLACE_CHECK(o.stride >= 1, ValueError, "sparse::conv: stride ", o.stride, " must be >= 1");
-  if (o.kernel == 1 && o.stride == 1) return x.with_feats(ops::matmul(x.feats, w));
+  if (o.kernel == 1 && o.stride == 1) return x.with_feats(detail::pointwise_conv(x.feats, w));
   const int out_stride = x.manager->strided(x.stride, o.stride);
   auto km = x.manager->kernel_map(x.stride, out_stride, KernelSpec{o.kernel, o.stride, false});
   return SparseTensor<D, T>{detail::kernel_conv("sparse_conv", x.feats, w, std::move(km)), x.manager, out_stride};

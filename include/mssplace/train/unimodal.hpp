@@ -71,6 +71,8 @@ struct UnimodalConfig {
   bool progress = true;
   int validate_every = 1;                          ///< validation AR@1 every k epochs (and after the last)
   std::string resume;                              ///< checkpoint prefix (OUT/last) to continue from
+  std::string init_from;                           ///< weights of this same branch to start from (the demo starts
+                                                   ///< I(A) from I(F): the cameras share one trunk, so they fit)
 };
 
 struct UnimodalResult {
@@ -79,6 +81,7 @@ struct UnimodalResult {
   index_t dim = 0;
   std::string best_weights, last_weights;
   std::vector<EpochLog> history;
+  Tensor<float> best_val_descriptors;  ///< [N, D] of the validation split at the best epoch (saves a re-run)
 };
 
 namespace detail {
@@ -239,6 +242,11 @@ inline UnimodalResult train_unimodal(const UnimodalConfig& c) {
   const auto val_ds = data::open_oxford(c.root, dataset_options(c, c.val_subset), 0);
   Rng init(c.seed);
   UnimodalModel model(c.modality, c.cameras, c.voxel, init);
+  if (!c.init_from.empty()) {
+    MSSPLACE_CHECK(c.modality != Modality::text, ValueError, "train: init_from is for the learned trunks, not text (",
+                   c.init_from, ")");
+    io::load_state_dict(model, c.init_from);
+  }
   if (c.modality == Modality::image && !c.init_weights.empty())
     fail<ValueError>("train: --init-weights for the image trunk: convert the checkpoint first (tools/convert_checkpoint.py) and pass it through ImageBranch options");
   if (c.modality == Modality::text && !c.resume.empty()) {
@@ -266,14 +274,22 @@ inline UnimodalResult train_unimodal(const UnimodalConfig& c) {
     return detail::load_batch(train_ds, c.modality, c.cameras, rows, rng, c.augment);
   };
   hooks.forward = [&](Context<float>& ctx, const data::PlaceBatch& b) { return model.forward(ctx, b); };
-  hooks.validate = [&]() { return eval::evaluate(places, describe(model, val_ds, c.cameras, c.eval_batch)).ar_at(1); };
+  UnimodalResult r;
+  // The trainer keeps `best` on a strict improvement; keep that epoch's descriptors the same way.
+  hooks.validate = [&]() {
+    Tensor<float> d = describe(model, val_ds, c.cameras, c.eval_batch);
+    const double ar = eval::evaluate(places, d).ar_at(1);
+    if (ar > r.best_val_ar_at_1) r.best_val_ar_at_1 = ar, r.best_val_descriptors = std::move(d);
+    return ar;
+  };
   TrainerOptions to{.epochs = c.epochs, .milestones = c.milestones, .seed = c.seed, .out_dir = c.out_dir,
                     .progress = c.progress, .max_batches_per_epoch = c.max_batches_per_epoch,
                     .label = std::string(modality_name(c.modality)), .validate_every = c.validate_every};
-  UnimodalResult r;
   auto finish = [&](auto& trainer) {
     if (!c.resume.empty()) trainer.resume(c.resume);
     trainer.fit(detail::positions_of(train_ds), hooks);
+    // a resumed run's best may predate this process: then there are no matching descriptors
+    if (r.best_val_ar_at_1 != trainer.best_val()) r.best_val_descriptors = Tensor<float>();
     r.best_val_ar_at_1 = trainer.best_val();
     r.epochs = trainer.epoch();
     r.history = trainer.history();
