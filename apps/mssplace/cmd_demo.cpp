@@ -39,22 +39,45 @@ struct Branch {
   index_t batch_limit;      ///< dynamic batch size cap (LiDAR steps grow superlinearly with the batch)
   std::string init_from;    ///< branch whose best weights this one starts from ("" = scratch)
   double voxel = 0.02;      ///< LiDAR quantisation (0.5 m in a 25 m-scaled submap)
+  double lr = 1e-3;         ///< Adam learning rate (lower when fine-tuning from init_from)
 };
+
+/// 1 / (RMS distance of the rows to their centroid): multiplying a branch's
+/// descriptors by it gives every branch the same spread, so no branch's
+/// arbitrary scale dominates a concatenation. Label-free (no poses used), and
+/// a single positive factor per branch, so the branch's own ranking is unchanged.
+double balance_scale(const Tensor<float>& d) {
+  const index_t n = d.dim(0), k = d.dim(1);
+  std::vector<double> mean(static_cast<std::size_t>(k), 0.0);
+  for (index_t i = 0; i < n; ++i)
+    for (index_t j = 0; j < k; ++j) mean[static_cast<std::size_t>(j)] += d.at(i, j) / static_cast<double>(n);
+  double ss = 0;
+  for (index_t i = 0; i < n; ++i)
+    for (index_t j = 0; j < k; ++j) {
+      const double t = d.at(i, j) - mean[static_cast<std::size_t>(j)];
+      ss += t * t;
+    }
+  const double rms = std::sqrt(ss / static_cast<double>(std::max<index_t>(n, 1)));
+  return rms > 0 && std::isfinite(rms) ? 1.0 / rms : 1.0;
+}
 
 struct Row {
   std::string name;
   std::vector<std::string> parts;  // branch names, concatenated in MSSPlace order
 };
 
-Tensor<float> concat_cols(const std::vector<const Tensor<float>*>& ts) {
+/// [N, sum D_m] = concat_m(scale_m * t_m).
+Tensor<float> concat_cols(const std::vector<const Tensor<float>*>& ts, const std::vector<double>& scales) {
   index_t n = ts[0]->dim(0), d = 0;
   for (auto* t : ts) d += t->dim(1);
   Tensor<float> out = Tensor<float>::empty({n, d});
   for (index_t i = 0; i < n; ++i) {
     index_t o = 0;
-    for (auto* t : ts) {
-      std::copy_n(t->data() + i * t->dim(1), t->dim(1), out.data() + i * d + o);
-      o += t->dim(1);
+    for (std::size_t m = 0; m < ts.size(); ++m) {
+      const Tensor<float>& t = *ts[m];
+      const float s = static_cast<float>(scales[m]);
+      for (index_t k = 0; k < t.dim(1); ++k) out.data()[i * d + o + k] = s * t.data()[i * t.dim(1) + k];
+      o += t.dim(1);
     }
   }
   return out;
@@ -74,16 +97,16 @@ void run(const Args& a) {
     std::printf("== reusing the synthetic world in %s (--regenerate to make it again)\n", world.c_str());
   }
   auto ep = [&](int e) { return std::max(1, static_cast<int>(e * a.epoch_scale + 0.5)); };
-  // I(A) fine-tunes I(F): the camera fusion is a sum over one shared trunk, so the front
-  // camera's weights fit all four and one epoch over four cameras costs as much as four front ones.
-  const std::vector<Branch> branches{{"L", Modality::lidar, "F", ep(6), 2, 32, ""},
-                                     {"I(F)", Modality::image, "F", ep(4), 2, 32, ""},
-                                     {"I(A)", Modality::image, "A", ep(1), 1, 32, "I(F)"},
-                                     {"S(A)", Modality::semantic, "A", ep(1), 1, 32, ""},
+  // Sized on a quiet 2-core machine (about 9 minutes in all): a LiDAR epoch is
+  // ~17 s, an I(F) epoch ~8 s, an I(A) or S(A) epoch (four cameras) ~30 s.
+  const std::vector<Branch> branches{{"L", Modality::lidar, "F", ep(10), 2, 32, ""},
+                                     {"I(F)", Modality::image, "F", ep(8), 2, 32, ""},
+                                     {"I(A)", Modality::image, "A", ep(10), 2, 32, ""},
+                                     {"S(A)", Modality::semantic, "A", ep(2), 1, 32, ""},
                                      {"T(A)", Modality::text, "A", ep(30), 5, 128, ""}};
   std::map<std::string, Tensor<float>> desc;
   std::map<std::string, std::string> weights;
-  std::map<std::string, double> train_seconds;
+  std::map<std::string, double> train_seconds, scale;
   // process CPU time (all threads) next to wall time: wall time on a shared machine says little
   auto cpu_now = [] { return static_cast<double>(std::clock()) / CLOCKS_PER_SEC; };
   data::PlaceDataset test_meta = data::open_oxford(world, {.subset = "test", .cameras = {}, .clouds = false, .images = false}, 0);
@@ -101,6 +124,7 @@ void run(const Args& a) {
     c.validate_every = b.validate_every;
     c.batch_limit = b.batch_limit;
     c.voxel = b.voxel;
+    c.lr = b.lr;
     if (!b.init_from.empty()) c.init_from = weights.at(b.init_from);
     const auto tb = std::chrono::steady_clock::now();
     const double cb = cpu_now();
@@ -122,15 +146,11 @@ void run(const Args& a) {
       desc[b.name] = describe(model, test_ds, c.cameras);
     }
     weights[b.name] = r.best_weights;
-    // concatenation is unnormalised (reference): a branch with larger descriptors dominates the fused rows
-    const Tensor<float>& d = desc[b.name];
-    double norm = 0;
-    for (index_t i = 0; i < d.dim(0); ++i) {
-      double s2 = 0;
-      for (index_t k = 0; k < d.dim(1); ++k) s2 += static_cast<double>(d.at(i, k)) * d.at(i, k);
-      norm += std::sqrt(s2) / static_cast<double>(d.dim(0));
-    }
-    std::printf("   mean descriptor norm on test: %.3f\n", norm);
+    // The reference concatenates raw descriptors; separately trained branches
+    // here end with very different scales (e.g. I(A) sums four cameras), so
+    // the fused rows balance them first (balance_scale; docs/synthetic-world.md).
+    scale[b.name] = balance_scale(desc[b.name]);
+    std::printf("   descriptor spread on test: %.3f (fusion scale %.4f)\n", 1.0 / scale[b.name], scale[b.name]);
   }
   // the paper's rows; concatenation order image | semantic | cloud | text (LateFusionModel)
   const std::vector<Row> rows{{"L", {"L"}},
@@ -149,14 +169,21 @@ void run(const Args& a) {
   std::printf("%-20s %6s %9s %9s\n", "--------------------", "------", "---------", "---------");
   for (const auto& row : rows) {
     std::vector<const Tensor<float>*> ts;
-    for (const auto& p : row.parts) ts.push_back(&desc.at(p));
-    const Tensor<float> d = ts.size() == 1 ? *ts[0] : concat_cols(ts);
+    std::vector<double> scales;
+    nlohmann::ordered_json row_scales = nlohmann::ordered_json::object();
+    for (const auto& p : row.parts) {
+      ts.push_back(&desc.at(p));
+      scales.push_back(ts.size() == 1 && row.parts.size() == 1 ? 1.0 : scale.at(p));
+      row_scales[p] = scales.back();
+    }
+    const Tensor<float> d = ts.size() == 1 ? *ts[0] : concat_cols(ts, scales);
     const auto res = eval::evaluate(places, d);
     std::printf("%-20s %6lld %8.2f%% %8.2f%%\n", row.name.c_str(), static_cast<long long>(d.dim(1)),
                 100 * res.ar_at(1), 100 * res.ar_at_1_percent);
     results.push_back({{"name", row.name}, {"dim", d.dim(1)}, {"ar_at_1", res.ar_at(1)},
                        {"ar_at_1_percent", res.ar_at_1_percent}, {"ar_at_n", res.ar_at_n}, {"num_pairs", res.num_pairs},
-                       {"train_seconds", row.parts.size() == 1 ? train_seconds[row.name] : 0.0}});
+                       {"train_seconds", row.parts.size() == 1 ? train_seconds[row.name] : 0.0},
+                       {"scales", row_scales}});
     viz::Series s;
     s.label = row.name;
     for (std::size_t n = 0; n < res.ar_at_n.size(); ++n) {
@@ -176,10 +203,14 @@ void run(const Args& a) {
   fs::create_directories(a.out + "/checkpoints");
   auto assemble = [&](const std::string& name, const std::vector<std::pair<std::string, std::string>>& parts) {
     io::SafeTensors st;
+    nlohmann::ordered_json sc = nlohmann::ordered_json::object();
     for (const auto& [branch, prefix] : parts) {
       const auto w = io::SafeTensors::load(weights.at(branch));
       for (const auto& [k, e] : w.tensors) st.tensors[prefix + k] = e;
+      sc[prefix.substr(0, prefix.size() - 1)] = scale.at(branch);
     }
+    // the demo's fusion scales (multiply each module's descriptor before concatenating)
+    st.metadata["descriptor_scales"] = sc.dump();
     st.save(a.out + "/checkpoints/" + name + ".safetensors");
   };
   assemble("mssplace-li", {{"I(A)", "image_module."}, {"L", "cloud_module."}});

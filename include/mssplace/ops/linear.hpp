@@ -1,7 +1,9 @@
 #pragma once
-// matmul and linear (fully connected). GEMMs run through Eigen on row-major
-// maps; Eigen parallelises them with the OpenMP pool.
+// matmul and linear (fully connected). Every product is one row-major GEMM
+// through ops/gemm.hpp (OpenBLAS when built with it, else Eigen), on the one
+// OpenMP pool; the backward GEMMs accumulate (beta = 1) into the gradients.
 #include "mssplace/autograd/context.hpp"
+#include "mssplace/ops/gemm.hpp"
 
 namespace mssplace::ops {
 
@@ -14,12 +16,13 @@ Var<T> matmul(const Var<T>& a, const Var<T>& b) {
   MSSPLACE_CHECK(a.dim(1) == b.dim(0), ShapeError, "matmul: a is ", a.shape().str(), " and b is ", b.shape().str(),
                  "; a's columns must equal b's rows");
   auto& ctx = a.context();
-  Tensor<T> out = Tensor<T>::empty(Shape{a.dim(0), b.dim(1)});
-  out.matrix().noalias() = a.value().matrix() * b.value().matrix();
+  const index_t M = a.dim(0), K = a.dim(1), N = b.dim(1);
+  Tensor<T> out = Tensor<T>::empty(Shape{M, N});
   Tensor<T> av = a.value(), bv = b.value();
-  return ctx.record("matmul", std::move(out), {a, b}, [a, b, av, bv](Context<T>& c, const Tensor<T>& g) {
-    if (auto* ga = c.grad_sink(a)) ga->matrix().noalias() += g.matrix() * bv.matrix().transpose();
-    if (auto* gb = c.grad_sink(b)) gb->matrix().noalias() += av.matrix().transpose() * g.matrix();
+  detail::gemm<T>(false, false, M, N, K, T(1), av.data(), K, bv.data(), N, T(0), out.data(), N);
+  return ctx.record("matmul", std::move(out), {a, b}, [a, b, av, bv, M, K, N](Context<T>& c, const Tensor<T>& g) {
+    if (auto* ga = c.grad_sink(a)) detail::gemm<T>(false, true, M, K, N, T(1), g.data(), N, bv.data(), N, T(1), ga->data(), K);
+    if (auto* gb = c.grad_sink(b)) detail::gemm<T>(true, false, K, N, M, T(1), av.data(), K, g.data(), N, T(1), gb->data(), N);
   });
 }
 
@@ -33,13 +36,14 @@ Var<T> linear(const Var<T>& x, const Var<T>& w, const Var<T>* b = nullptr) {
                  " features but weight ", w.shape().str(), " expects ", w.dim(1));
   if (b) check_shape("linear", "bias", b->shape(), Shape{w.dim(0)});
   auto& ctx = x.context();
-  Tensor<T> out = Tensor<T>::empty(Shape{x.dim(0), w.dim(0)});
-  out.matrix().noalias() = x.value().matrix() * w.value().matrix().transpose();
-  if (b) out.matrix().rowwise() += b->value().row_vector();
+  const index_t N = x.dim(0), I = x.dim(1), O = w.dim(0);
+  Tensor<T> out = Tensor<T>::empty(Shape{N, O});
   Tensor<T> xv = x.value(), wv = w.value();
-  auto backward = [x, w, xv, wv](Context<T>& c, const Tensor<T>& g) {
-    if (auto* gx = c.grad_sink(x)) gx->matrix().noalias() += g.matrix() * wv.matrix();
-    if (auto* gw = c.grad_sink(w)) gw->matrix().noalias() += g.matrix().transpose() * xv.matrix();
+  detail::gemm<T>(false, true, N, O, I, T(1), xv.data(), I, wv.data(), I, T(0), out.data(), O);
+  if (b) out.matrix().rowwise() += b->value().row_vector();
+  auto backward = [x, w, xv, wv, N, I, O](Context<T>& c, const Tensor<T>& g) {
+    if (auto* gx = c.grad_sink(x)) detail::gemm<T>(false, false, N, I, O, T(1), g.data(), O, wv.data(), I, T(1), gx->data(), I);
+    if (auto* gw = c.grad_sink(w)) detail::gemm<T>(true, false, O, I, N, T(1), g.data(), O, xv.data(), I, T(1), gw->data(), I);
   };
   if (!b) return ctx.record("linear", std::move(out), {x, w}, backward);
   Var<T> bias = *b;

@@ -179,7 +179,7 @@ inline SynthStats generate_dataset(const std::string& out, const WorldConfig& cf
           detail::write_file_nosync(tdir + "/images_small/" + cams[c].name + "/" + cts + ".png", png);
           detail::write_file_nosync(tdir + "/segmentation_masks_small/" + cams[c].name + "/" + cts + ".png", mpng);
           nb += png.size() + mpng.size();
-          texts[static_cast<std::size_t>(i)][c] = describe_view(f, scene.entities, cond.season, rng);
+          texts[static_cast<std::size_t>(i)][c] = describe_view(f, scene.entities, cond.season, rng, 0.012, cfg.text_vagueness);
         }
         files += 9;
         bytes += nb;

@@ -64,6 +64,7 @@ struct WorldConfig {
   float car_keep = 0.7f, car_move = 1.5f;  ///< per track: chance a parked car is there; max shift (m)
   float appearance = 1.0f;     ///< strength of the per-track appearance change
   int points = 4096;
+  float text_vagueness = 0.55f;  ///< how often details are left out of descriptions (synth/text.hpp)
 };
 
 inline WorldConfig preset_config(const std::string& name) {
