@@ -17,7 +17,8 @@ module defines
                 ...]
 
 The mssplace side runs the benchmark binary with --benchmark_format=json and the
-filter and takes real_time per iteration in ms. The torch side warms up once,
+filter, after one untimed warm-up iteration (--benchmark_min_warmup_time), and takes
+real_time per iteration in ms. The torch side warms up once,
 then times enough calls to last --min-time seconds per sample. Both run with the
 same thread count (OMP_NUM_THREADS / OPENBLAS_NUM_THREADS for the binary and
 this process, and torch.set_num_threads). Repetitions are interleaved (every
@@ -88,8 +89,11 @@ def run_mssplace(build, row, min_time, env, cpu=False):
     flt = row["filter"]
     if flt.endswith("$") and "real_time" not in flt:  # UseRealTime() appends /real_time to the name
         flt = flt[:-1] + "(/real_time)?$"
+    # One untimed warm-up iteration first, as the torch side gets (first-touch pages, the
+    # caching allocator's first fill, OpenBLAS buffers): a slow row runs a single timed
+    # iteration, which would otherwise be the process's cold first one.
     cmd = [exe, f"--benchmark_filter={flt}", "--benchmark_format=json",
-           f"--benchmark_min_time={min_time}"]
+           f"--benchmark_min_time={min_time}", "--benchmark_min_warmup_time=1e-6"]
     p = subprocess.run(cmd, capture_output=True, text=True, env=env)
     if p.returncode != 0:
         return None, f"{row['bench']} exit {p.returncode}: {p.stderr.strip()[-200:]}"

@@ -74,4 +74,47 @@ TEST_SUITE("autograd") {
     Context<float> other;
     CHECK_THROWS_WITH_AS(other.value(data), doctest::Contains("different Context"), Error);
   }
+
+  // Gradient plumbing (grad_add shares the first term, grad_slot hands out fresh
+  // tensors, non-leaf gradients are released): the values must equal plain accumulation.
+  TEST_CASE("a passed-on gradient is shared, then copied before another term is added") {
+    Context<double> ctx(Mode::train);
+    auto x = ctx.input(Tensor<double>::from({3}, {1.0, -2.0, 3.0}), true);
+    auto y = ctx.input(Tensor<double>::from({3}, {0.5, 0.5, 0.5}), true);
+    // s = x + y: both leaves get s's gradient without a copy (one storage); x is also used
+    // by relu, recorded earlier, so its term arrives later and must not leak into y's.
+    auto r = ops::relu(x);
+    auto s = ops::add(x, y);
+    auto loss = ops::sum_all(ops::add(ops::mul(s, s), r));
+    ctx.backward(loss);
+    // d/dx = 2 s + [x > 0], d/dy = 2 s
+    CHECK(x.grad().to_vector() == std::vector<double>{4.0, -3.0, 8.0});
+    CHECK(y.grad().to_vector() == std::vector<double>{3.0, -3.0, 7.0});
+  }
+
+  TEST_CASE("a value used twice in one op (x + x) gets both terms") {
+    Context<double> ctx(Mode::train);
+    auto x = ctx.input(Tensor<double>::from({2}, {1.0, 2.0}), true);
+    ctx.backward(ops::sum_all(ops::add(x, x)));
+    CHECK(x.grad().to_vector() == std::vector<double>{2.0, 2.0});
+    Context<double> c2(Mode::train);
+    auto z = c2.input(Tensor<double>::from({2}, {1.0, -2.0}), true);
+    c2.backward(ops::sum_all(ops::sum(std::vector<Var<double>>{ops::relu(z), ops::relu(z), z})));  // fresh slot, then added terms
+    CHECK(z.grad().to_vector() == std::vector<double>{3.0, 1.0});
+  }
+
+  TEST_CASE("only leaves keep their gradient after backward (non-leaf gradients are released)") {
+    Context<double> ctx(Mode::train);
+    Param<double> w(Shape{2});
+    w.value = Tensor<double>::from({2}, {1.0, -1.0});
+    auto x = ctx.input(Tensor<double>::from({2}, {2.0, 3.0}), true);
+    auto h = ops::mul(x, ctx.param(w));
+    auto r = ops::relu(h);
+    ctx.backward(ops::sum_all(r));
+    CHECK(x.grad().to_vector() == std::vector<double>{1.0, 0.0});
+    CHECK(w.grad.to_vector() == std::vector<double>{2.0, 0.0});
+    CHECK_FALSE(h.grad().defined());
+    CHECK_FALSE(r.grad().defined());
+    CHECK(r.value().to_vector() == std::vector<double>{2.0, 0.0});  // values stay readable
+  }
 }

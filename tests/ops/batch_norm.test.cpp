@@ -2,6 +2,7 @@
 
 #include <mssplace/autograd/gradcheck.hpp>
 #include <mssplace/ops/batch_norm.hpp>
+#include <cmath>
 #include <string>
 
 #include "support/testing.hpp"
@@ -89,6 +90,32 @@ TEST_SUITE("ops") {
     ops::batch_norm(x, w, b, rm, rv);
     CHECK(rm.to_vector() == rm1.to_vector());
     CHECK(rv.to_vector() == rv1.to_vector());
+  }
+
+  TEST_CASE("batch_norm train statistics stay exact when |mean| >> std (no E[x^2] - mu^2 cancellation)") {
+    // x = 1000 + N(0, 1) in float: E[x^2] - mu^2 in float would lose every digit of the
+    // variance; the one-pass sums are shifted by a value of the channel.
+    const index_t N = 4, C = 3, H = 7, W = 9, M = N * H * W;
+    Rng rng(5);
+    auto x = Tensor<float>::empty(Shape{N, C, H, W});
+    for (index_t i = 0; i < x.numel(); ++i) x[i] = 1000.0f + static_cast<float>(rng.normal());
+    Context<float> ctx(Mode::train);
+    auto rm = Tensor<float>(Shape{C}), rv = Tensor<float>::full(Shape{C}, 1.0f);
+    auto y = ops::batch_norm(ctx.input(x), ctx.input(Tensor<float>::full(Shape{C}, 1.0f)),
+                             ctx.input(Tensor<float>(Shape{C})), rm, rv, {.momentum = 1.0, .eps = 1e-5});
+    for (index_t c = 0; c < C; ++c) {
+      double mu = 0, var = 0;  // two-pass reference in double on the same float values
+      for (index_t n = 0; n < N; ++n)
+        for (index_t k = 0; k < H * W; ++k) mu += x[(n * C + c) * H * W + k];
+      mu /= double(M);
+      for (index_t n = 0; n < N; ++n)
+        for (index_t k = 0; k < H * W; ++k) var += std::pow(x[(n * C + c) * H * W + k] - mu, 2);
+      var /= double(M);
+      CHECK(rm[c] == doctest::Approx(mu).epsilon(1e-7));
+      CHECK(rv[c] == doctest::Approx(var * double(M) / double(M - 1)).epsilon(1e-5));
+      for (index_t k = 0; k < H * W; ++k)  // y = a x + b in float rounds at |x| = 1000 (6e-5 each)
+        CHECK(y.value()[c * H * W + k] == doctest::Approx((x[c * H * W + k] - mu) / std::sqrt(var + 1e-5)).epsilon(1e-3));
+    }
   }
 
   TEST_CASE("batch_norm bad shapes and values") {

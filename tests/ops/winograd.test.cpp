@@ -20,6 +20,7 @@ struct Knobs {
   ~Knobs() {
     ops::detail::conv_algorithm() = ops::detail::ConvAlgo::automatic;
     ops::detail::winograd::block_floats() = index_t{1} << 18;
+    ops::detail::winograd::winograd_tile() = 0;
   }
 };
 
@@ -45,25 +46,31 @@ Run run(const Cfg& c, ops::detail::ConvAlgo algo) {
 }  // namespace
 
 TEST_SUITE("ops") {
-  TEST_CASE("conv2d Winograd equals im2col in double (odd sizes, paddings 0/1/2, several blocks)") {
+  TEST_CASE("conv2d Winograd equals im2col in double (tiles 2 and 4, odd sizes, paddings 0/1/2, several blocks)") {
     Knobs k;
     const Cfg cfgs[] = {
-        {1, 3, 5, 7, 2, 1, true},  {2, 2, 6, 6, 3, 0, false}, {3, 4, 7, 5, 5, 2, true}, {1, 1, 3, 3, 1, 0, true},
-        {2, 5, 9, 4, 3, 1, false}, {1, 2, 4, 11, 2, 2, true}, {4, 3, 5, 6, 4, 1, true},
+        {1, 3, 5, 7, 2, 1, true},  {2, 2, 6, 6, 3, 0, false}, {3, 4, 7, 5, 5, 2, true},   {1, 1, 3, 3, 1, 0, true},
+        {2, 5, 9, 4, 3, 1, false}, {1, 2, 4, 11, 2, 2, true}, {4, 3, 5, 6, 4, 1, true},    {2, 3, 13, 17, 4, 1, true},
+        {1, 2, 21, 38, 3, 0, false}, {2, 4, 10, 9, 2, 2, true}, {1, 2, 6, 70, 2, 1, true},  // > 16 tiles per row
     };
+    for (index_t tile : {2, 4})
     for (index_t bf : {index_t{1} << 18, index_t{1}, index_t{300}}) {  // one block / one tile row / mixed images
+      ops::detail::winograd::winograd_tile() = tile;
       ops::detail::winograd::block_floats() = bf;
       for (const auto& c : cfgs) {
+        CAPTURE(tile);
         CAPTURE(bf);
         CAPTURE(c.n);
         CAPTURE(c.h);
         CAPTURE(c.w);
         CAPTURE(c.pad);
+        // Element-wise relative differences (floor 1e-9): rounding-level for either tile
+        // (up to ~5e-12 on small elements with tile 4), far below any real mistake (~1).
         const Run a = run(c, ops::detail::ConvAlgo::winograd), r = run(c, ops::detail::ConvAlgo::im2col);
-        CHECK(testing::max_rel_diff(a.y, r.y, 1e-9) < 1e-12);
-        CHECK(testing::max_rel_diff(a.gx, r.gx, 1e-9) < 1e-12);
-        CHECK(testing::max_rel_diff(a.gw, r.gw, 1e-9) < 1e-12);
-        if (c.bias) CHECK(testing::max_rel_diff(a.gb, r.gb, 1e-9) < 1e-12);
+        CHECK(testing::max_rel_diff(a.y, r.y, 1e-9) < 1e-10);
+        CHECK(testing::max_rel_diff(a.gx, r.gx, 1e-9) < 1e-10);
+        CHECK(testing::max_rel_diff(a.gw, r.gw, 1e-9) < 1e-10);
+        if (c.bias) CHECK(testing::max_rel_diff(a.gb, r.gb, 1e-9) < 1e-10);
       }
     }
   }
@@ -72,7 +79,10 @@ TEST_SUITE("ops") {
     Knobs k;
     ops::detail::conv_algorithm() = ops::detail::ConvAlgo::winograd;
     const Cfg cfgs[] = {{2, 3, 5, 6, 2, 1, true}, {1, 2, 7, 5, 3, 0, false}, {2, 2, 4, 3, 2, 2, true}};
+    for (index_t tile : {2, 4})
     for (const auto& c : cfgs) {
+      ops::detail::winograd::winograd_tile() = tile;
+      CAPTURE(tile);
       CAPTURE(c.pad);
       std::vector<Tensor<double>> in = {testing::random_tensor({c.n, c.cin, c.h, c.w}, 31),
                                         testing::random_tensor({c.cout, c.cin, 3, 3}, 32)};
@@ -87,19 +97,38 @@ TEST_SUITE("ops") {
     }
   }
 
-  TEST_CASE("conv2d Winograd in float stays within 1e-6 of double") {
+  // F(4x4, 3x3) multiplies by up to 8 in A^T and 5 in B^T, so its float rounding is ~10x
+  // F(2x2)'s (measured: 3e-7 and 3e-6 of max |y| here; 1.2e-5 at 256 channels).
+  TEST_CASE("conv2d Winograd in float stays within 1e-6 (tile 2) and 1e-5 (tile 4) of double") {
     Knobs k;
     ops::detail::conv_algorithm() = ops::detail::ConvAlgo::winograd;
     const auto xd = testing::random_tensor({2, 32, 9, 10}, 41);
     const auto wd = testing::random_tensor({24, 32, 3, 3}, 42, -0.1, 0.1);
-    Context<double> cd;
-    const auto yd = ops::conv2d(cd.input(xd), cd.input(wd), nullptr, {1, 1}).value();
-    Context<float> cf;
-    const auto yf = ops::conv2d(cf.input(xd.cast<float>()), cf.input(wd.cast<float>()), nullptr, {1, 1}).value();
-    const double scale = yd.array().abs().maxCoeff();
-    double worst = 0;
-    for (index_t i = 0; i < yd.numel(); ++i) worst = std::max(worst, std::abs(double(yf[i]) - yd[i]) / scale);
-    CHECK(worst < 1e-6);
+    for (index_t tile : {2, 4}) {
+      CAPTURE(tile);
+      ops::detail::winograd::winograd_tile() = tile;
+      Context<double> cd;
+      const auto yd = ops::conv2d(cd.input(xd), cd.input(wd), nullptr, {1, 1}).value();
+      Context<float> cf;
+      const auto yf = ops::conv2d(cf.input(xd.cast<float>()), cf.input(wd.cast<float>()), nullptr, {1, 1}).value();
+      const double scale = yd.array().abs().maxCoeff();
+      double worst = 0;
+      for (index_t i = 0; i < yd.numel(); ++i) worst = std::max(worst, std::abs(double(yf[i]) - yd[i]) / scale);
+      CHECK(worst < (tile == 2 ? 1e-6 : 1e-5));
+    }
+  }
+
+  TEST_CASE("conv2d Winograd tile rule: 4 from 8x8 outputs up, else 2, and a forced tile wins") {
+    Knobs k;
+    using ops::detail::winograd::tile_for;
+    CHECK(tile_for(64, 80) == 4);
+    CHECK(tile_for(8, 8) == 4);
+    CHECK(tile_for(7, 100) == 2);
+    CHECK(tile_for(100, 4) == 2);
+    ops::detail::winograd::winograd_tile() = 2;
+    CHECK(tile_for(64, 80) == 2);
+    ops::detail::winograd::winograd_tile() = 4;
+    CHECK(tile_for(3, 3) == 4);
   }
 
   TEST_CASE("conv2d automatic rule: Winograd only for 3x3 stride 1 with enough channels") {

@@ -5,14 +5,25 @@
 // topological order, so backward() is a reverse loop. Layers never write
 // backward: only ops do, through Context::record.
 //
-// Gradient contract: a node's backward ADDS into its inputs' gradients
-// (grad_sink), never overwrites, so a value used twice gets both terms.
+// Gradient contract: a node's backward ADDS into its inputs' gradients, never
+// overwrites, so a value used twice gets both terms. Three ways in, cheapest last:
+//   grad_sink(v)   a zero-filled tensor to add into;
+//   grad_slot(v)   {tensor, fresh}: when fresh (the first term) the tensor is
+//                  uninitialised and the op assigns every element, else it adds;
+//                  this saves the zero fill and a read of every gradient element;
+//   grad_add(v, g) adds a finished tensor; the first term is shared, not copied
+//                  (add's backward passes its gradient on for free), and a later
+//                  term copies it first (copy-on-write), so g is never modified.
+// Like PyTorch, only leaves (inputs, params) keep their gradient after backward:
+// a node's gradient is released once its backward has run, so a training step
+// peaks at the activations plus the gradients still in flight, not all of them.
 //
 // Memory: only values that need a gradient go on the tape. Any other value
 // (everything under NoGradGuard, inputs without requires_grad, frozen params,
 // ops on such values) is held by its Vars alone, with no node and no closure,
 // so each activation is freed when its last Var dies. An eval forward then
 // peaks at its live set, not at the sum of all its activations.
+#include <algorithm>
 #include <cstdint>
 #include <deque>
 #include <memory>
@@ -20,6 +31,7 @@
 #include <utility>
 
 #include "mssplace/autograd/param.hpp"
+#include "mssplace/core/parallel.hpp"
 #include "mssplace/core/rng.hpp"
 #include "mssplace/core/tensor.hpp"
 
@@ -51,7 +63,8 @@ class Var {
   const Tensor<T>& value() const;
   const Shape& shape() const { return value().shape(); }
   index_t dim(int i) const { return value().dim(i); }
-  /// Gradient after backward() (undefined if none reached this value).
+  /// Gradient after backward(): kept for leaves (inputs with requires_grad, params);
+  /// undefined for values computed by ops (released once used) or that no gradient reached.
   const Tensor<T>& grad() const;
   bool requires_grad() const;
   /// The single value of a one-element tensor.
@@ -86,10 +99,22 @@ struct Node {
   Tensor<T> value;
   Tensor<T> grad;
   bool requires_grad = false;
+  bool leaf = false;         // input or param: keeps its gradient after backward
+  bool grad_shared = false;  // grad's storage is another tensor's (grad_add): copy before adding
   const char* op = "input";
   std::unique_ptr<BackwardBase<T>> backward;
 };
 }  // namespace detail
+
+/// Where an op writes a gradient term it computes in full (Context::grad_slot).
+template <class T>
+struct GradSlot {
+  Tensor<T>* t = nullptr;  ///< null: the value needs no gradient
+  bool fresh = false;      ///< first term: *t is uninitialised, assign every element; else add
+  explicit operator bool() const { return t != nullptr; }
+  Tensor<T>* operator->() const { return t; }
+  Tensor<T>& operator*() const { return *t; }
+};
 
 template <class T = float>
 class Context {
@@ -112,6 +137,7 @@ class Context {
     if (!(requires_grad && grad_enabled_)) return off_tape(std::move(value), "input");
     auto& n = push(std::move(value), "input");
     n.requires_grad = true;
+    n.leaf = true;
     return last();
   }
   /// A leaf bound to a Param: gradients accumulate straight into p.grad.
@@ -119,6 +145,7 @@ class Context {
     if (!(p.trainable && grad_enabled_)) return off_tape(p.value, "param");
     auto& n = push(p.value, "param");
     n.requires_grad = true;
+    n.leaf = true;
     if (!p.grad.defined() || !(p.grad.shape() == p.value.shape())) p.grad = Tensor<T>(p.value.shape());
     n.grad = p.grad;  // shared storage
     return last();
@@ -151,13 +178,46 @@ class Context {
     return last();
   }
 
-  /// Gradient tensor of v to accumulate into, or nullptr when v needs none.
+  /// Gradient tensor of v to accumulate into (zero-filled if nothing reached v yet),
+  /// or nullptr when v needs none.
   Tensor<T>* grad_sink(const Var<T>& v) {
-    if (!v.on_tape()) return nullptr;
-    auto& n = node(v);
-    if (!n.requires_grad) return nullptr;
-    if (!n.grad.defined()) n.grad = Tensor<T>(n.value.shape());
-    return &n.grad;
+    auto* n = grad_node(v);
+    if (!n) return nullptr;
+    if (!n->grad.defined()) n->grad = Tensor<T>(n->value.shape());
+    own_grad(*n);
+    return &n->grad;
+  }
+  /// Gradient tensor of v for a term the op writes in full: fresh (uninitialised, to
+  /// assign) when it is the first term, else the accumulated gradient (to add into).
+  GradSlot<T> grad_slot(const Var<T>& v) {
+    auto* n = grad_node(v);
+    if (!n) return {};
+    if (!n->grad.defined()) {
+      n->grad = Tensor<T>::empty(n->value.shape());
+      return {&n->grad, true};
+    }
+    own_grad(*n);
+    return {&n->grad, false};
+  }
+  /// Adds the finished term g to v's gradient. The first term is shared with g, so
+  /// the caller must not modify g afterwards (a gradient passed on never is).
+  void grad_add(const Var<T>& v, const Tensor<T>& g) {
+    auto* n = grad_node(v);
+    if (!n) return;
+    check_shape("backward", "gradient term", g.shape(), n->value.shape());
+    if (!n->grad.defined()) {
+      n->grad = g;
+      n->grad_shared = true;
+      return;
+    }
+    own_grad(*n);
+    T* d = n->grad.data();
+    const T* s = g.data();
+    const index_t count = g.numel();
+    constexpr index_t chunk = 1 << 16;
+    parallel_for(0, (count + chunk - 1) / chunk, [&](index_t c) {
+      for (index_t i = c * chunk, e = std::min(count, i + chunk); i < e; ++i) d[i] += s[i];
+    });
   }
 
   /// Reverse pass from root. seed defaults to ones (d root / d root).
@@ -175,6 +235,10 @@ class Context {
       if (n.backward && n.grad.defined()) {
         n.backward->run(*this, n.grad);
         n.backward.reset();  // frees cached tensors early; a second backward needs a new forward
+      }
+      if (!n.leaf) {  // every consumer of n ran before it: n's gradient is spent
+        n.grad = Tensor<T>();
+        n.grad_shared = false;
       }
     }
   }
@@ -210,6 +274,16 @@ class Context {
     n.value = std::move(value);
     n.op = op;
     return n;
+  }
+  detail::Node<T>* grad_node(const Var<T>& v) {
+    if (!v.on_tape()) return nullptr;
+    auto& n = node(v);
+    return n.requires_grad ? &n : nullptr;
+  }
+  static void own_grad(detail::Node<T>& n) {  // copy-on-write of a shared first term
+    if (!n.grad_shared) return;
+    n.grad = n.grad.clone();
+    n.grad_shared = false;
   }
   Var<T> off_tape(Tensor<T> value, const char* op) {
     MSSPLACE_CHECK(value.defined(), Error, op, ": recorded an undefined tensor");

@@ -38,11 +38,15 @@ Var<T> pointwise(const char* name, const Var<T>& x, bool save_output, Fwd fwd, B
   pointwise_chunks(xv.numel(), [&](index_t lo, index_t hi) { fwd(xp + lo, op + lo, hi - lo); });
   const Tensor<T> saved = save_output ? out : xv;  // shallow: never modified after recording
   return ctx.record(name, std::move(out), {x}, [x, saved, bwd](Context<T>& c, const Tensor<T>& g) {
-    if (auto* gx = c.grad_sink(x)) {
+    if (auto gx = c.grad_slot(x)) {
       const T* sp = saved.data();
       const T* gp = g.data();
       T* dp = gx->data();
-      pointwise_chunks(saved.numel(), [&](index_t lo, index_t hi) { bwd(sp + lo, gp + lo, dp + lo, hi - lo); });
+      const bool fresh = gx.fresh;  // first term: zero each chunk just before adding (in cache)
+      pointwise_chunks(saved.numel(), [&](index_t lo, index_t hi) {
+        if (fresh) std::fill(dp + lo, dp + hi, T(0));
+        bwd(sp + lo, gp + lo, dp + lo, hi - lo);
+      });
     }
   });
 }

@@ -7,7 +7,8 @@
 //   eval:  mu, var = running_mean, running_var (constants).
 //   y = (x - mu) / sqrt(var + eps) * weight[c] + bias[c].
 // [N, C] (also the sparse engine's feature matrices) runs row by row, vectorised over
-// channels, with the train statistics in one pass (E[x^2] - mu^2 in double).
+// channels, with the train statistics in one pass (E[x^2] - mu^2 in double); [N, C, H, W]
+// takes them in one pass too, over x shifted by a value of each channel.
 #include <cmath>
 #include <vector>
 
@@ -32,6 +33,15 @@ using CUArray = Eigen::Map<const Eigen::Array<T, Eigen::Dynamic, 1>>;
 struct BnGeom {
   index_t N, C, S;
 };
+
+/// a[0] += sum (x - K), a[1] += sum (x - K)^2 over the run x[0, n) (the second sum reads
+/// the run from cache: one pass over memory).
+template <class T>
+void shifted_sums(const T* x, index_t n, T K, double* a) {
+  const auto d = CUArray<T>(x, n) - K;
+  a[0] += static_cast<double>(d.sum());
+  a[1] += static_cast<double>(d.square().sum());
+}
 
 /// [N, C, S] with S > 1: per-channel sums acc[2c], acc[2c+1] += f(c, offset, len) over
 /// every contiguous run of channel c. f(c, off, len, double* acc2). Deterministic.
@@ -131,18 +141,18 @@ Var<T> batch_norm(const Var<T>& x, const Var<T>& weight, const Var<T>& bias, Ten
       running_var[c] = static_cast<T>((1 - m) * double(running_var[c]) + m * var * double(M) / double(M - 1));
     }
   } else if (train) {
-    auto s1 = detail::bn_reduce(g, [&](index_t, index_t off, index_t len, double* a) {
-      a[0] += static_cast<double>(detail::CUArray<T>(xp + off, len).sum());
-    });
-    for (index_t c = 0; c < C; ++c) mean[static_cast<std::size_t>(c)] = s1[static_cast<std::size_t>(2 * c)] / double(M);
-    auto s2 = detail::bn_reduce(g, [&](index_t c, index_t off, index_t len, double* a) {
-      const T mu = static_cast<T>(mean[static_cast<std::size_t>(c)]);
-      a[0] += static_cast<double>((detail::CUArray<T>(xp + off, len) - mu).square().sum());
+    // One pass over x, shifted by a value of the channel (its first): sums of d = x - K
+    // and d^2, var = E[d^2] - E[d]^2. The shift keeps E[d]^2 comparable to var, so
+    // nothing cancels the way E[x^2] - mu^2 does when |mu| >> std.
+    auto s = detail::bn_reduce(g, [&](index_t c, index_t off, index_t len, double* a) {
+      detail::shifted_sums(xp + off, len, xp[c * g.S], a);
     });
     const double m = o.momentum;
     for (index_t c = 0; c < C; ++c) {
       const auto k = static_cast<std::size_t>(c);
-      const double var = s2[2 * k] / double(M);
+      const double d1 = s[2 * k] / double(M);
+      mean[k] = double(xp[c * g.S]) + d1;
+      const double var = std::max(0.0, s[2 * k + 1] / double(M) - d1 * d1);
       istd[k] = 1.0 / std::sqrt(var + o.eps);
       running_mean[c] = static_cast<T>((1 - m) * double(running_mean[c]) + m * mean[k]);
       running_var[c] = static_cast<T>((1 - m) * double(running_var[c]) + m * var * double(M) / double(M - 1));
@@ -178,7 +188,7 @@ Var<T> batch_norm(const Var<T>& x, const Var<T>& weight, const Var<T>& bias, Ten
   const Tensor<T> wv = weight.value();
   auto backward = [x, weight, bias, xv, wv, g, M, train, mean = std::move(mean), istd = std::move(istd)](
                       Context<T>& c, const Tensor<T>& gy) {
-    Tensor<T>* gx = c.grad_sink(x);
+    const GradSlot<T> gx = c.grad_slot(x);  // fresh: assign dx, else add
     Tensor<T>* gw = c.grad_sink(weight);
     Tensor<T>* gb = c.grad_sink(bias);
     const T* xp = xv.data();
@@ -221,6 +231,7 @@ Var<T> batch_norm(const Var<T>& x, const Var<T>& weight, const Var<T>& bias, Ten
       }
     }
     T* dxp = gx->data();
+    const bool fresh = gx.fresh;
     if (g.S == 1) {
       detail::bn_row_apply(g, [&](index_t n) {
         const T* x = xp + n * C;
@@ -228,15 +239,20 @@ Var<T> batch_norm(const Var<T>& x, const Var<T>& weight, const Var<T>& bias, Ten
         T* dx = dxp + n * C;
         for (index_t c = 0; c < C; ++c) {
           const auto k = static_cast<std::size_t>(c);
-          dx[c] += gr[c] * k1[k] + (x[c] - mu[k]) * k2[k] + k3[k];
+          const T v = gr[c] * k1[k] + (x[c] - mu[k]) * k2[k] + k3[k];
+          dx[c] = fresh ? v : dx[c] + v;
         }
       });
       return;
     }
     detail::bn_apply(g, [&](index_t ch, index_t off, index_t len) {
       const auto k = static_cast<std::size_t>(ch);
-      detail::UArray<T>(dxp + off, len) +=
+      const auto v =
           detail::CUArray<T>(gp + off, len) * k1[k] + (detail::CUArray<T>(xp + off, len) - mu[k]) * k2[k] + k3[k];
+      if (fresh)
+        detail::UArray<T>(dxp + off, len) = v;
+      else
+        detail::UArray<T>(dxp + off, len) += v;
     });
   };
   return ctx.record("batch_norm", std::move(out), {x, weight, bias}, std::move(backward));

@@ -139,7 +139,7 @@ inline ConvAlgo& conv_algorithm() {
   return v;
 }
 
-/// Winograd F(2x2, 3x3) needs a 3x3 stride-1 kernel. Automatic rule: Winograd
+/// Winograd F(m x m, 3x3) needs a 3x3 stride-1 kernel. Automatic rule: Winograd
 /// once both channel counts reach winograd_min_channels. Measured at 64, 128
 /// and 256 channels (0.70-0.93 of oneDNN vs 1.14-1.30 for im2col, 1 thread,
 /// docs/performance.md); 16 is a conservative floor (not measured) below which
@@ -154,17 +154,17 @@ inline bool use_winograd(const ConvGeom& g) {
   return std::min(g.Cin, g.Cout) >= winograd_min_channels();
 }
 inline winograd::Geom winograd_geom(const ConvGeom& g) {
-  return {g.N, g.Cin, g.H, g.W, g.Cout, g.pad, g.Ho, g.Wo};
+  return {g.N, g.Cin, g.H, g.W, g.Cout, g.pad, g.Ho, g.Wo, winograd::tile_for(g.Ho, g.Wo)};
 }
 
 /// conv2d through Winograd (derivations in ops/winograd.hpp). U = G g G^T is
-/// computed once per call and kept for backward (16/9 of the weights).
+/// computed once per call and kept for backward (alpha^2/9 of the weights).
 template <class T>
 Var<T> conv2d_winograd(const Var<T>& x, const Var<T>& w, const Var<T>* bias, const ConvGeom& cg) {
   const winograd::Geom g = winograd_geom(cg);
   const Tensor<T> xv = x.value();
-  Tensor<T> U = Tensor<T>::empty(Shape{16, g.O, g.C});
-  winograd::weight_transform(w.value().data(), g.O, g.C, U.data());
+  Tensor<T> U = Tensor<T>::empty(Shape{g.a2(), g.O, g.C});
+  winograd::weight_transform(w.value().data(), g, U.data());
   Tensor<T> out = Tensor<T>::empty(Shape{g.N, g.O, g.Ho, g.Wo});
   const T* bp = bias ? bias->value().data() : nullptr;
   for_batch_items(g.N, [&](int, index_t lo, index_t hi) {
@@ -172,7 +172,7 @@ Var<T> conv2d_winograd(const Var<T>& x, const Var<T>& w, const Var<T>* bias, con
   });
 
   auto backward = [x, w, xv, U, g](Context<T>& c, const Tensor<T>& gy, Tensor<T>* gb) {
-    Tensor<T>* gx = c.grad_sink(x);
+    const GradSlot<T> gx = c.grad_slot(x);  // fresh: each thread zeroes its own items first
     Tensor<T>* gw = c.grad_sink(w);
     const index_t P = g.Ho * g.Wo;
     if (gb)
@@ -188,11 +188,12 @@ Var<T> conv2d_winograd(const Var<T>& x, const Var<T>& w, const Var<T>* bias, con
         du[static_cast<std::size_t>(tid)] = Tensor<T>(U.shape());
         dU = du[static_cast<std::size_t>(tid)].data();
       }
+      if (gx && gx.fresh) std::fill(gx->data() + lo * g.C * g.H * g.W, gx->data() + hi * g.C * g.H * g.W, T(0));
       winograd::backward(xv.data(), gy.data(), U.data(), g, lo, hi, dU, gx ? gx->data() : nullptr);
     });
     if (!gw) return;
     for (int t = 1; t < nt; ++t) du[0].array() += du[static_cast<std::size_t>(t)].array();
-    winograd::weight_transform_adjoint(du[0].data(), g.O, g.C, gw->data());
+    winograd::weight_transform_adjoint(du[0].data(), g, gw->data());
   };
   if (!bias)
     return x.context().record("conv2d", std::move(out), {x, w},
@@ -259,7 +260,7 @@ Var<T> conv2d(const Var<T>& x, const Var<T>& w, const std::type_identity_t<Var<T
   });
 
   auto backward = [x, w, xv, wv, g](Context<T>& c, const Tensor<T>& gy, Tensor<T>* gb) {
-    Tensor<T>* gx = c.grad_sink(x);
+    const GradSlot<T> gx = c.grad_slot(x);  // fresh: assign (pointwise) or zero per item first
     Tensor<T>* gw = c.grad_sink(w);
     const index_t K = g.K(), P = g.P(), in_item = g.Cin * g.H * g.W, out_item = g.Cout * P;
     if (gb) {  // db[o] += sum over n and pixels of gy
@@ -292,9 +293,10 @@ Var<T> conv2d(const Var<T>& x, const Var<T>& w, const std::type_identity_t<Var<T
         T* gxn = gx ? gx->data() + n * in_item : nullptr;
         if (g.pointwise()) {
           if (gw) detail::gemm<T>(false, true, g.Cout, K, P, T(1), gyn, P, xn, P, T(1), dw, K);
-          if (gx) detail::gemm<T>(true, false, K, P, g.Cout, T(1), wv.data(), K, gyn, P, T(1), gxn, P);
+          if (gx) detail::gemm<T>(true, false, K, P, g.Cout, T(1), wv.data(), K, gyn, P, gx.fresh ? T(0) : T(1), gxn, P);
           continue;
         }
+        if (gx && gx.fresh) std::fill(gxn, gxn + in_item, T(0));
         for (index_t oy0 = 0; oy0 < g.Ho; oy0 += rb) {
           const index_t oy1 = std::min(g.Ho, oy0 + rb), Pb = (oy1 - oy0) * g.Wo;
           const T* gyb = gyn + oy0 * g.Wo;  // G_n[:, block], leading dimension P

@@ -2,6 +2,7 @@
 // Elementwise ops on same-shape tensors: add, sub, mul, scale, sum of a list,
 // and full reductions (sum_all, mean_all). Shapes must match exactly (no
 // implicit broadcasting: a shape mistake is an error, not a silent broadcast).
+#include <algorithm>
 #include <vector>
 
 #include "mssplace/autograd/context.hpp"
@@ -27,32 +28,41 @@ void axpy(Tensor<T>& y, const Tensor<T>& x, T s) {
     for (index_t i = lo; i < hi; ++i) yp[i] += s * xp[i];
   });
 }
+// out = a + s * b, parallel for large tensors.
+template <class T>
+Tensor<T> add_scaled(const Tensor<T>& a, const Tensor<T>& b, T s) {
+  Tensor<T> out = Tensor<T>::empty(a.shape());
+  const index_t n = a.numel();
+  constexpr index_t chunk = 1 << 16;
+  T* op = out.data();
+  const T *ap = a.data(), *bp = b.data();
+  parallel_for(0, (n + chunk - 1) / chunk, [&](index_t c) {
+    for (index_t i = c * chunk, e = std::min(n, i + chunk); i < e; ++i) op[i] = ap[i] + s * bp[i];
+  });
+  return out;
+}
 }  // namespace detail
 
-/// a + b. Backward: da += g, db += g.
+/// a + b. Backward: da += g, db += g (g itself is passed on: no copy).
 template <class T>
 Var<T> add(const Var<T>& a, const Var<T>& b) {
   detail::same_shape("add", a, b);
-  auto& ctx = a.context();
-  Tensor<T> out = Tensor<T>::empty(a.shape());
-  out.array() = a.value().array() + b.value().array();
-  return ctx.record("add", std::move(out), {a, b}, [a, b](Context<T>& c, const Tensor<T>& g) {
-    if (auto* ga = c.grad_sink(a)) detail::axpy(*ga, g, T(1));
-    if (auto* gb = c.grad_sink(b)) detail::axpy(*gb, g, T(1));
-  });
+  return a.context().record("add", detail::add_scaled(a.value(), b.value(), T(1)), {a, b},
+                            [a, b](Context<T>& c, const Tensor<T>& g) {
+                              c.grad_add(a, g);
+                              c.grad_add(b, g);
+                            });
 }
 
 /// a - b. Backward: da += g, db -= g.
 template <class T>
 Var<T> sub(const Var<T>& a, const Var<T>& b) {
   detail::same_shape("sub", a, b);
-  auto& ctx = a.context();
-  Tensor<T> out = Tensor<T>::empty(a.shape());
-  out.array() = a.value().array() - b.value().array();
-  return ctx.record("sub", std::move(out), {a, b}, [a, b](Context<T>& c, const Tensor<T>& g) {
-    if (auto* ga = c.grad_sink(a)) detail::axpy(*ga, g, T(1));
-    if (auto* gb = c.grad_sink(b)) detail::axpy(*gb, g, T(-1));
-  });
+  return a.context().record("sub", detail::add_scaled(a.value(), b.value(), T(-1)), {a, b},
+                            [a, b](Context<T>& c, const Tensor<T>& g) {
+                              c.grad_add(a, g);
+                              if (auto* gb = c.grad_sink(b)) detail::axpy(*gb, g, T(-1));
+                            });
 }
 
 /// a * b (Hadamard). Backward: da += g*b, db += g*a.
@@ -80,7 +90,7 @@ Var<T> scale(const Var<T>& x, T s) {
   });
 }
 
-/// Sum of a non-empty list of same-shape values. Backward: every input += g.
+/// Sum of a non-empty list of same-shape values. Backward: every input += g (passed on, no copy).
 template <class T>
 Var<T> sum(const std::vector<Var<T>>& xs) {
   MSSPLACE_CHECK(!xs.empty(), ShapeError, "sum: empty list");
@@ -89,8 +99,7 @@ Var<T> sum(const std::vector<Var<T>>& xs) {
   Tensor<T> out = xs[0].value().clone();
   for (std::size_t i = 1; i < xs.size(); ++i) out.array() += xs[i].value().array();
   return ctx.record_n("sum", std::move(out), xs, [xs](Context<T>& c, const Tensor<T>& g) {
-    for (const auto& x : xs)
-      if (auto* gx = c.grad_sink(x)) detail::axpy(*gx, g, T(1));
+    for (const auto& x : xs) c.grad_add(x, g);
   });
 }
 

@@ -104,14 +104,16 @@ Var<T> max_pool2d(const Var<T>& x, Pool2dOptions o = {}) {
     }
   });
   return ctx.record("max_pool2d", std::move(out), {x}, [x, arg, H, W, Ho, Wo](Context<T>& c, const Tensor<T>& g) {
-    Tensor<T>* gx = c.grad_sink(x);
+    auto gx = c.grad_slot(x);
     if (!gx || !arg) return;
     const index_t planes = g.numel() / (Ho * Wo);
     const std::int32_t* ap = arg->data();
     const T* gp = g.data();
     T* dp = gx->data();
+    const bool fresh = gx.fresh;
     parallel_for(0, planes, [&](index_t plane) {
       T* dc = dp + plane * H * W;
+      if (fresh) std::fill(dc, dc + H * W, T(0));  // zero the plane just before scattering into it
       const index_t o0 = plane * Ho * Wo;
       for (index_t q = 0; q < Ho * Wo; ++q) dc[ap[o0 + q]] += gp[o0 + q];
     });

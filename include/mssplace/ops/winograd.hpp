@@ -1,18 +1,18 @@
 #pragma once
-// Winograd F(2x2, 3x3) for 3x3 stride-1 conv2d (any padding), forward and both
-// backward products. With B^T, G, A^T the F(2,3) matrices
-//   B^T = [1 0 -1 0; 0 1 1 0; 0 -1 1 0; 0 1 0 -1],  G = [1 0 0; .5 .5 .5; .5 -.5 .5; 0 0 1],
-//   A^T = [1 1 1 0; 0 1 -1 -1],
-// a 2x2 output tile t of channel o, read from the 4x4 input patch d_t[c] at
-// rows/cols (2ty - p, 2tx - p) .. +3 (zero outside the image), is
+// Winograd F(m x m, 3 x 3) for 3x3 stride-1 conv2d (any padding), forward and
+// both backward products, for output tiles m = 2 (4x4 input patches) and m = 4
+// (6x6 patches). With alpha = m + 2 and the F(m, 3) matrices B^T (alpha x alpha),
+// G (alpha x 3), A^T (m x alpha) of Lavin & Gray (Tiles<m> below), an m x m output
+// tile t of channel o, read from the alpha x alpha input patch d_t[c] at
+// rows/cols (m ty - p, m tx - p) .. + alpha - 1 (zero outside the image), is
 //   y_t[o] = A^T ( sum_c U[o,c] (.) V_t[c] ) A,   U = G g G^T,  V_t = B^T d_t B,
-// i.e. for each of the 16 positions xi of the 4x4 transformed tile one GEMM
-//   M[xi] (Cout x T) = U[xi] (Cout x Cin) V[xi] (Cin x T):  16 multiplies per
-// tile and channel pair instead of 36 (2.25x fewer).
+// i.e. for each of the alpha^2 positions xi of the transformed tile one GEMM
+//   M[xi] (Cout x T) = U[xi] (Cout x Cin) V[xi] (Cin x T):  alpha^2 multiplies per
+// m^2 outputs and channel pair instead of 9 m^2 (2.25x fewer for m = 2, 4x for m = 4).
 //
 // Backward by the transposition principle (every map above is linear, so each
-// adjoint is the transposed map applied in reverse order). With dY_t the 2x2
-// output-gradient tile and Mdy_t = A dY_t A^T (4x4, the adjoint of y = A^T M A):
+// adjoint is the transposed map applied in reverse order). With dY_t the m x m
+// output-gradient tile and Mdy_t = A dY_t A^T (alpha x alpha, the adjoint of y = A^T M A):
 //   dU[xi] = sum_t Mdy_t[xi] V_t[xi]^T  -> GEMM Mdy[xi] (Cout x T) V[xi]^T (T x Cin)
 //   dg     = G^T dU G                    (adjoint of U = G g G^T)
 //   dV[xi] = U[xi]^T Mdy[xi]             -> GEMM (Cin x Cout)(Cout x T)
@@ -21,10 +21,11 @@
 //
 // Tiles are indexed by flattened tile rows r = n * tiles_y + ty; a block of
 // rows [r0, r1) holds T = (r1 - r0) * tiles_x tiles, so small images from
-// several batch items share one block and the GEMMs stay wide.
-// Within a tile row the transforms work on even/odd (deinterleaved) columns,
-// so every inner loop is contiguous and vectorises.
+// several batch items share one block and the GEMMs stay wide. Every 1-D
+// transform is one call of `lanes`: a constant matrix applied across the tiles
+// of a row, 16 tiles at a time through local arrays (vectorised by gcc).
 #include <algorithm>
+#include <type_traits>
 #include <vector>
 
 #include "mssplace/core/parallel.hpp"
@@ -33,10 +34,31 @@
 
 namespace mssplace::ops::detail::winograd {
 
+/// The F(m, 3) matrices (double, so the double path is exact to rounding).
+template <int m>
+struct Tiles;
+template <>
+struct Tiles<2> {
+  static constexpr double BT[4][4] = {{1, 0, -1, 0}, {0, 1, 1, 0}, {0, -1, 1, 0}, {0, 1, 0, -1}};
+  static constexpr double G[4][3] = {{1, 0, 0}, {.5, .5, .5}, {.5, -.5, .5}, {0, 0, 1}};
+  static constexpr double AT[2][4] = {{1, 1, 1, 0}, {0, 1, -1, -1}};
+};
+template <>
+struct Tiles<4> {
+  static constexpr double BT[6][6] = {{4, 0, -5, 0, 1, 0},  {0, -4, -4, 1, 1, 0}, {0, 4, -4, -1, 1, 0},
+                                      {0, -2, -1, 2, 1, 0}, {0, 2, -1, -2, 1, 0}, {0, 4, 0, -5, 0, 1}};
+  static constexpr double G[6][3] = {{1. / 4, 0, 0},          {-1. / 6, -1. / 6, -1. / 6}, {-1. / 6, 1. / 6, -1. / 6},
+                                     {1. / 24, 1. / 12, 1. / 6}, {1. / 24, -1. / 12, 1. / 6}, {0, 0, 1}};
+  static constexpr double AT[4][6] = {{1, 1, 1, 1, 1, 0}, {0, 1, -1, 2, -2, 0}, {0, 1, 1, 4, 4, 0}, {0, 1, -1, 8, -8, 1}};
+};
+
 struct Geom {
   index_t N, C, H, W, O, pad, Ho, Wo;  // C input channels, O output channels
-  index_t ty() const { return (Ho + 1) / 2; }
-  index_t tx() const { return (Wo + 1) / 2; }
+  index_t m = 2;                       // output tile (2 or 4)
+  index_t alpha() const { return m + 2; }
+  index_t a2() const { return alpha() * alpha(); }
+  index_t ty() const { return (Ho + m - 1) / m; }
+  index_t tx() const { return (Wo + m - 1) / m; }
   index_t rows() const { return N * ty(); }  // flattened tile rows
 };
 
@@ -56,165 +78,177 @@ void padded_row(const T* src, index_t W, index_t pad, index_t n, T* row) {
   std::fill(row + q1, row + n, T(0));
 }
 
-// 1-D kernels over n lanes, one vectorisable loop each (gcc vectorises these
-// small restrict-pointer functions reliably, not the same loops inlined in the
-// transforms). S is the input stride (2: every other column of a padded row).
-template <int S, class T>  // B^T: (a - c, b + c, c - b, b - d)
-void bt4(const T* __restrict a, const T* __restrict b, const T* __restrict c, const T* __restrict d, index_t n,
-         T* __restrict v0, T* __restrict v1, T* __restrict v2, T* __restrict v3) {
-  for (index_t j = 0; j < n; ++j) {
-    const T a0 = a[S * j], b0 = b[S * j], c0 = c[S * j], d0 = d[S * j];
-    v0[j] = a0 - c0, v1[j] = b0 + c0, v2[j] = c0 - b0, v3[j] = b0 - d0;
-  }
-}
-template <class T>  // G: (a, (a + b + c) / 2, (a - b + c) / 2, c)
-void g3(const T* __restrict a, const T* __restrict b, const T* __restrict c, index_t n, T* __restrict v0,
-        T* __restrict v1, T* __restrict v2, T* __restrict v3) {
-  for (index_t j = 0; j < n; ++j)
-    v0[j] = a[j], v1[j] = T(0.5) * (a[j] + b[j] + c[j]), v2[j] = T(0.5) * (a[j] - b[j] + c[j]), v3[j] = c[j];
-}
-template <class T>  // adjoint of B^T: (g0, g1 - g2 + g3, g1 + g2 - g0, -g3)
-void bt4_adj(const T* __restrict g0, const T* __restrict g1, const T* __restrict g2, const T* __restrict g3,
-             index_t n, T* __restrict v0, T* __restrict v1, T* __restrict v2, T* __restrict v3) {
-  for (index_t j = 0; j < n; ++j) {
-    v0[j] = g0[j], v1[j] = g1[j] - g2[j] + g3[j], v2[j] = g1[j] + g2[j] - g0[j], v3[j] = -g3[j];
-  }
-}
-template <class T>  // A^T: (m0 + m1 + m2 + b, m1 - m2 - m3 + b)
-void at4(const T* __restrict m0, const T* __restrict m1, const T* __restrict m2, const T* __restrict m3, T b,
-         index_t n, T* __restrict s0, T* __restrict s1) {
-  for (index_t j = 0; j < n; ++j) s0[j] = m0[j] + m1[j] + m2[j] + b, s1[j] = m1[j] - m2[j] - m3[j] + b;
-}
-template <class T>  // A: (a, a + b, a - b, -b)
-void a4(const T* __restrict a, const T* __restrict b, index_t n, T* __restrict p0, T* __restrict p1,
-        T* __restrict p2, T* __restrict p3) {
-  for (index_t j = 0; j < n; ++j) p0[j] = a[j], p1[j] = a[j] + b[j], p2[j] = a[j] - b[j], p3[j] = -b[j];
-}
-template <class T>  // dst[j] = src[2j]
-void take_even(const T* __restrict src, index_t n, T* __restrict dst) {
-  for (index_t j = 0; j < n; ++j) dst[j] = src[2 * j];
-}
-template <class T>  // dst[2j] (+)= e[j], dst[2j + 1] (+)= o[j]
-void interleave(const T* __restrict e, const T* __restrict o, index_t n, bool add, T* __restrict dst) {
-  if (add)
-    for (index_t j = 0; j < n; ++j) dst[2 * j] += e[j], dst[2 * j + 1] += o[j];
-  else
-    for (index_t j = 0; j < n; ++j) dst[2 * j] = e[j], dst[2 * j + 1] = o[j];
+/// Lanes per block of `lanes`; rows it reads and writes are padded to a multiple.
+constexpr index_t kLanes = 16;
+inline index_t round_lanes(index_t n) { return (n + kLanes - 1) / kLanes * kLanes; }
+
+/// out[r][j] = sum_k Mat[r][k] in[k][S j] for j in [0, n) (Tr: Mat transposed). Mat is a
+/// constant, so after unrolling the zero terms vanish and +-1 costs no multiply. Lanes go
+/// 16 at a time through local arrays: loads first, then stores, so outputs may alias nothing.
+/// Unless Exact, the last block runs full width: it reads in[k] up to S (round_lanes(n) - 1)
+/// and writes out[r] up to round_lanes(n) - 1, so callers leave that much room (the extra
+/// lanes hold garbage that is overwritten later or never read); no slow tail path.
+template <auto& Mat, bool Tr, int S, bool Exact = false, class T>
+void lanes(const T* const* in, index_t n, T* const* out) {
+  using M = std::remove_cvref_t<decltype(Mat)>;
+  constexpr int R = Tr ? int(std::extent_v<M, 1>) : int(std::extent_v<M, 0>);
+  constexpr int K = Tr ? int(std::extent_v<M, 0>) : int(std::extent_v<M, 1>);
+  constexpr index_t L = kLanes;
+  auto block = [&](index_t j, auto full, index_t cnt) {  // full: a compile-time cnt == L
+    T x[K][L], y[R][L];
+    if constexpr (decltype(full)::value) {
+#pragma GCC unroll 8
+      for (int k = 0; k < K; ++k)
+        for (index_t l = 0; l < L; ++l) x[k][l] = in[k][S * (j + l)];
+    } else {
+      for (int k = 0; k < K; ++k)
+        for (index_t l = 0; l < L; ++l) x[k][l] = l < cnt ? in[k][S * (j + l)] : T(0);
+    }
+#pragma GCC unroll 8
+    for (int r = 0; r < R; ++r) {
+      for (index_t l = 0; l < L; ++l) y[r][l] = T(0);
+#pragma GCC unroll 8
+      for (int k = 0; k < K; ++k) {
+        const double c = Tr ? Mat[k][r] : Mat[r][k];
+        if (c != 0)
+          for (index_t l = 0; l < L; ++l) y[r][l] += T(c) * x[k][l];
+      }
+    }
+#pragma GCC unroll 8
+    for (int r = 0; r < R; ++r) {
+      if constexpr (decltype(full)::value)
+        for (index_t l = 0; l < L; ++l) out[r][j + l] = y[r][l];
+      else
+        for (index_t l = 0; l < cnt; ++l) out[r][j + l] = y[r][l];
+    }
+  };
+  index_t j = 0;
+  for (; j + L <= n || (!Exact && j < n); j += L) block(j, std::true_type{}, L);
+  if (j < n) block(j, std::false_type{}, n - j);
 }
 
 /// U[xi][o][c] = (G g G^T)[xi] for w[O][C][3][3].
-template <class T>
+template <int m, class T>
 void weight_transform(const T* w, index_t O, index_t C, T* U) {
+  constexpr int a = m + 2;
   const index_t OC = O * C;
   parallel_for(0, O, [&](index_t o) {  // per output channel: the C filters of row o, lanes over c
-    T* buf = scratch<T>(static_cast<std::size_t>(21 * C)).data();
-    T* gt[9];  // gt[a*3+b][c] = w[o][c][a][b]
-    T* r[12];  // r[i*3+b] = (G g)[i][b]
+    T* buf = scratch<T>(static_cast<std::size_t>((9 + 3 * a) * C)).data();
+    T* gt[9];      // gt[i*3+b][c] = w[o][c][i][b]
+    T* r[3 * a];   // r[i*3+b] = (G g)[i][b]
     for (int q = 0; q < 9; ++q) gt[q] = buf + q * C;
-    for (int q = 0; q < 12; ++q) r[q] = buf + (9 + q) * C;
+    for (int q = 0; q < 3 * a; ++q) r[q] = buf + (9 + q) * C;
     const T* wo = w + o * C * 9;
     for (index_t c = 0; c < C; ++c)
       for (int q = 0; q < 9; ++q) gt[q][c] = wo[c * 9 + q];
-    for (int b = 0; b < 3; ++b) g3(gt[b], gt[3 + b], gt[6 + b], C, r[b], r[3 + b], r[6 + b], r[9 + b]);
-    for (int i = 0; i < 4; ++i) {
-      T* u = U + (4 * i) * OC + o * C;
-      g3(r[3 * i], r[3 * i + 1], r[3 * i + 2], C, u, u + OC, u + 2 * OC, u + 3 * OC);
+    for (int b = 0; b < 3; ++b) {  // G over the kernel's rows, per kernel column b
+      const T* in[3] = {gt[b], gt[3 + b], gt[6 + b]};
+      T* out[a];
+      for (int i = 0; i < a; ++i) out[i] = r[3 * i + b];
+      lanes<Tiles<m>::G, false, 1, true>(in, C, out);
+    }
+    for (int i = 0; i < a; ++i) {  // G over the columns
+      const T* in[3] = {r[3 * i], r[3 * i + 1], r[3 * i + 2]};
+      T* out[a];
+      for (int j = 0; j < a; ++j) out[j] = U + (a * i + j) * OC + o * C;  // other threads write o +- 1
+      lanes<Tiles<m>::G, false, 1, true>(in, C, out);
     }
   });
 }
 
-/// dw[o][c] += G^T dU G. Columns of G: a=0 (1,.5,.5,0), a=1 (0,.5,-.5,0), a=2 (0,.5,.5,1).
-template <class T>
+/// dw[o][c] += G^T dU G (adjoint of weight_transform), lanes over blocks of (o, c) pairs.
+template <int m, class T>
 void weight_transform_adjoint(const T* dU, index_t O, index_t C, T* dw) {
+  constexpr int a = m + 2;
+  constexpr index_t B = 256;  // (o, c) pairs per task
   const index_t OC = O * C;
-  for (index_t oc = 0; oc < OC; ++oc) {
-    T q[4][3];  // dU G, per row i
-    for (int i = 0; i < 4; ++i) {
-      const T u0 = dU[(4 * i) * OC + oc], u1 = dU[(4 * i + 1) * OC + oc], u2 = dU[(4 * i + 2) * OC + oc],
-              u3 = dU[(4 * i + 3) * OC + oc];
-      q[i][0] = u0 + T(0.5) * (u1 + u2);
-      q[i][1] = T(0.5) * (u1 - u2);
-      q[i][2] = T(0.5) * (u1 + u2) + u3;
+  parallel_for(0, (OC + B - 1) / B, [&](index_t blk) {
+    const index_t p0 = blk * B, n = std::min(B, OC - p0);
+    T* buf = scratch<T>(static_cast<std::size_t>((3 * a + 9) * B)).data();
+    T *q[a][3], *t[9];  // q[i][b] = (dU G)[i][b]; t[r*3+b] = (G^T dU G)[r][b]
+    for (int i = 0; i < a; ++i)
+      for (int b = 0; b < 3; ++b) q[i][b] = buf + (3 * i + b) * B;
+    for (int k = 0; k < 9; ++k) t[k] = buf + (3 * a + k) * B;
+    for (int i = 0; i < a; ++i) {  // G^T over columns j, per row i
+      const T* in[a];
+      for (int j = 0; j < a; ++j) in[j] = dU + (a * i + j) * OC + p0;
+      lanes<Tiles<m>::G, true, 1, true>(in, n, q[i]);
     }
-    T* g = dw + oc * 9;
-    for (int b = 0; b < 3; ++b) {
-      g[b] += q[0][b] + T(0.5) * (q[1][b] + q[2][b]);
-      g[3 + b] += T(0.5) * (q[1][b] - q[2][b]);
-      g[6 + b] += T(0.5) * (q[1][b] + q[2][b]) + q[3][b];
+    for (int b = 0; b < 3; ++b) {  // G^T over rows i
+      const T* in[a];
+      T* out[3] = {t[b], t[3 + b], t[6 + b]};
+      for (int i = 0; i < a; ++i) in[i] = q[i][b];
+      lanes<Tiles<m>::G, true, 1, true>(in, n, out);
     }
-  }
+    for (index_t l = 0; l < n; ++l)
+      for (int k = 0; k < 9; ++k) dw[(p0 + l) * 9 + k] += t[k][l];
+  });
 }
 
 /// V[xi][c][t] = (B^T d_t[c] B)[xi] for the tiles of rows [r0, r1), channels [c0, c1);
-/// ldc = channel stride of V's matrices (C), Tb = tiles per block (row stride).
-template <class T>
+/// Tb = tiles per block (row stride of V's matrices, C * Tb per xi).
+template <int m, class T>
 void input_transform(const T* x, const Geom& g, index_t r0, index_t r1, index_t c0, index_t c1, T* V, index_t Tb) {
-  const index_t tx = g.tx(), ty = g.ty(), L = tx + 1, HW = g.H * g.W, CT = g.C * Tb;
+  constexpr int a = m + 2;
+  const index_t tx = g.tx(), ty = g.ty(), Wp = m * tx + 2, HW = g.H * g.W, CT = g.C * Tb;
+  const index_t Pw = round_lanes(m * round_lanes(tx) + a);  // row pitch: room for full-width lanes
   parallel_for(c0, c1, [&](index_t c) {
-    T* buf = scratch<T>(static_cast<std::size_t>(16 * L)).data();
-    T *d[4], *e[4], *o[4];  // d[k]: padded patch row k (2L columns); e / o: B^T over rows, even / odd columns
-    for (int k = 0; k < 4; ++k) d[k] = buf + 2 * k * L, e[k] = buf + (8 + 2 * k) * L, o[k] = buf + (9 + 2 * k) * L;
+    T* buf = scratch<T>(static_cast<std::size_t>(2 * a * Pw)).data();
+    T *d[a], *R[a];  // d[k]: padded patch row k; R[i]: B^T over rows, every column
+    for (int k = 0; k < a; ++k) d[k] = buf + k * Pw, R[k] = buf + (a + k) * Pw;
     for (index_t r = r0; r < r1; ++r) {
-      const index_t n = r / ty, y0 = 2 * (r % ty) - g.pad;
+      const index_t n = r / ty, y0 = m * (r % ty) - g.pad;
       const T* xc = x + n * g.C * HW + c * HW;
-      for (int k = 0; k < 4; ++k) {
+      for (int k = 0; k < a; ++k) {
         const index_t iy = y0 + k;
         if (iy < 0 || iy >= g.H)
-          std::fill_n(d[k], 2 * L, T(0));
+          std::fill_n(d[k], Wp, T(0));
         else
-          padded_row(xc + iy * g.W, g.W, g.pad, 2 * L, d[k]);
+          padded_row(xc + iy * g.W, g.W, g.pad, Wp, d[k]);
       }
-      bt4<2>(d[0], d[1], d[2], d[3], L, e[0], e[1], e[2], e[3]);  // B^T over rows, even columns
-      bt4<2>(d[0] + 1, d[1] + 1, d[2] + 1, d[3] + 1, L, o[0], o[1], o[2], o[3]);  // odd columns
+      lanes<Tiles<m>::BT, false, 1>(d, Pw, R);
       T* vt = V + c * Tb + (r - r0) * tx;
-      for (int i = 0; i < 4; ++i)  // B over columns: tile j has columns e[j], o[j], e[j+1], o[j+1]
-        bt4<1>(e[i], o[i], e[i] + 1, o[i] + 1, tx, vt + (4 * i) * CT, vt + (4 * i + 1) * CT,
-               vt + (4 * i + 2) * CT, vt + (4 * i + 3) * CT);
+      for (int i = 0; i < a; ++i) {  // B over columns: tile j reads columns m j .. m j + a - 1
+        const T* in[a];
+        T* out[a];
+        for (int k = 0; k < a; ++k) in[k] = R[i] + k, out[k] = vt + (a * i + k) * CT;
+        lanes<Tiles<m>::BT, false, m>(in, tx, out);
+      }
     }
   });
 }
 
 /// dx += B dV_t B^T at every patch of rows [r0, r1), channels [c0, c1) (adjoint of input_transform).
-/// 1-D adjoint of B^T: (g0, g1 - g2 + g3, -g0 + g1 + g2, -g3).
-template <class T>
+template <int m, class T>
 void input_transform_adjoint(const T* dV, const Geom& g, index_t r0, index_t r1, index_t c0, index_t c1, T* dx,
                              index_t Tb) {
-  const index_t tx = g.tx(), ty = g.ty(), L = tx + 1, HW = g.H * g.W, CT = g.C * Tb;
+  constexpr int a = m + 2;
+  const index_t tx = g.tx(), ty = g.ty(), Wp = m * tx + 2, HW = g.H * g.W, CT = g.C * Tb, tr = round_lanes(tx);
   parallel_for(c0, c1, [&](index_t c) {
-    T* buf = scratch<T>(static_cast<std::size_t>(26 * L)).data();
-    T *E[4], *Od[4], *R[4][4], *Rw = buf + 24 * L;  // R[a][k]: rows combined (adjoint over rows), per column index k
-    for (int k = 0; k < 4; ++k) E[k] = buf + 2 * k * L, Od[k] = buf + (2 * k + 1) * L;
-    for (int a = 0; a < 4; ++a)
-      for (int k = 0; k < 4; ++k) R[a][k] = buf + (8 + 4 * a + k) * L;
+    T* buf = scratch<T>(static_cast<std::size_t>((a * a + a) * tr + Wp)).data();
+    T *Rr[a][a], *E[a], *Rw = buf + (a * a + a) * tr;  // Rr[p][k]: rows combined, per column index k
+    for (int p = 0; p < a; ++p) {
+      E[p] = buf + (a * a + p) * tr;
+      for (int k = 0; k < a; ++k) Rr[p][k] = buf + (a * p + k) * tr;
+    }
     for (index_t r = r0; r < r1; ++r) {
-      const index_t n = r / ty, y0 = 2 * (r % ty) - g.pad;
+      const index_t n = r / ty, y0 = m * (r % ty) - g.pad;
       const T* dt = dV + c * Tb + (r - r0) * tx;
-      for (int k = 0; k < 4; ++k)  // adjoint of B^T over rows, per column index k
-        bt4_adj(dt + k * CT, dt + (4 + k) * CT, dt + (8 + k) * CT, dt + (12 + k) * CT, tx, R[0][k], R[1][k], R[2][k],
-                R[3][k]);
-      for (int a = 0; a < 4; ++a) {  // columns: tile j adds to E[j], O[j], E[j+1], O[j+1]
-        T* __restrict Ea = E[a];
-        T* __restrict Oa = Od[a];
-        const T* __restrict k0 = R[a][0];
-        const T* __restrict k1 = R[a][1];
-        const T* __restrict k2 = R[a][2];
-        const T* __restrict k3 = R[a][3];
-        Ea[0] = Oa[0] = T(0);
-        for (index_t j = 0; j < tx; ++j) {
-          Ea[j + 1] = k2[j] + k1[j] - k0[j];
-          Oa[j + 1] = -k3[j];
-        }
-        for (index_t j = 0; j < tx; ++j) {
-          Ea[j] += k0[j];
-          Oa[j] += k1[j] - k2[j] + k3[j];
-        }
+      for (int k = 0; k < a; ++k) {  // adjoint of B^T over rows, per column index k
+        const T* in[a];
+        T* out[a];
+        for (int i = 0; i < a; ++i) in[i] = dt + (a * i + k) * CT, out[i] = Rr[i][k];
+        lanes<Tiles<m>::BT, true, 1>(in, tx, out);
       }
       T* xc = dx + n * g.C * HW + c * HW;
-      const index_t q0 = std::clamp<index_t>(g.pad, 0, 2 * L), q1 = std::clamp<index_t>(g.W + g.pad, q0, 2 * L);
-      for (int k = 0; k < 4; ++k) {
-        const index_t iy = y0 + k;
+      const index_t q0 = std::clamp<index_t>(g.pad, 0, Wp), q1 = std::clamp<index_t>(g.W + g.pad, q0, Wp);
+      for (int p = 0; p < a; ++p) {  // patch row p: adjoint over columns, then scatter-add
+        const index_t iy = y0 + p;
         if (iy < 0 || iy >= g.H) continue;
-        interleave(E[k], Od[k], L, false, Rw);  // the padded row, then add its in-image part
+        lanes<Tiles<m>::BT, true, 1>(Rr[p], tx, E);
+        std::fill_n(Rw, Wp, T(0));  // the padded row; tile j adds E[b][j] at column m j + b
+        for (int b = 0; b < a; ++b)
+          for (index_t j = 0; j < tx; ++j) Rw[m * j + b] += E[b][j];
         T* __restrict xr = xc + iy * g.W - g.pad;
         for (index_t q = q0; q < q1; ++q) xr[q] += Rw[q];
       }
@@ -223,70 +257,102 @@ void input_transform_adjoint(const T* dV, const Geom& g, index_t r0, index_t r1,
 }
 
 /// y[o] (+= or =) A^T M_t[o] A (+ bias[o]) for rows [r0, r1), channels [o0, o1).
-template <class T>
+template <int m, class T>
 void output_transform(const T* M, const Geom& g, index_t r0, index_t r1, index_t o0, index_t o1, const T* bias,
                       bool accumulate, T* y, index_t Tb) {
-  const index_t tx = g.tx(), ty = g.ty(), P = g.Ho * g.Wo, OT = g.O * Tb;
+  constexpr int a = m + 2;
+  const index_t tx = g.tx(), ty = g.ty(), P = g.Ho * g.Wo, OT = g.O * Tb, tr = round_lanes(tx);
   parallel_for(o0, o1, [&](index_t o) {
-    T* buf = scratch<T>(static_cast<std::size_t>(12 * tx + 2)).data();
-    T *sr[2][4], *ye = buf + 8 * tx, *yodd = buf + 10 * tx + 1;  // sr[i][k]: A^T over rows
-    for (int i = 0; i < 2; ++i)
-      for (int k = 0; k < 4; ++k) sr[i][k] = buf + (4 * i + k) * tx;
+    T* buf = scratch<T>(static_cast<std::size_t>((m * a + m) * tr)).data();
+    T *S[m][a], *Y[m];  // S[i][k]: A^T over rows; Y[l]: output column l of each tile
+    for (int i = 0; i < m; ++i) {
+      Y[i] = buf + (m * a + i) * tr;
+      for (int k = 0; k < a; ++k) S[i][k] = buf + (a * i + k) * tr;
+    }
     const T b = bias ? bias[o] : T(0);
     for (index_t r = r0; r < r1; ++r) {
-      const index_t n = r / ty, oy = 2 * (r % ty);
+      const index_t n = r / ty, oy = m * (r % ty);
       const T* mt = M + o * Tb + (r - r0) * tx;
-      for (int k = 0; k < 4; ++k)
-        at4(mt + k * OT, mt + (4 + k) * OT, mt + (8 + k) * OT, mt + (12 + k) * OT, T(0), tx, sr[0][k], sr[1][k]);
+      for (int k = 0; k < a; ++k) {
+        const T* in[a];
+        T* out[m];
+        for (int q = 0; q < a; ++q) in[q] = mt + (a * q + k) * OT;
+        for (int i = 0; i < m; ++i) out[i] = S[i][k];
+        lanes<Tiles<m>::AT, false, 1>(in, tx, out);
+      }
       T* yo = y + n * g.O * P + o * P;
-      const index_t full = g.Wo / 2;
-      for (int i = 0; i < 2 && oy + i < g.Ho; ++i) {
-        at4(sr[i][0], sr[i][1], sr[i][2], sr[i][3], b, tx, ye, yodd);  // A over columns: even / odd outputs
+      for (int i = 0; i < m && oy + i < g.Ho; ++i) {
+        lanes<Tiles<m>::AT, false, 1>(S[i], tx, Y);  // A over columns
         T* yr = yo + (oy + i) * g.Wo;
-        interleave(ye, yodd, full, accumulate, yr);
-        if (full < tx) yr[2 * full] = (accumulate ? yr[2 * full] : T(0)) + ye[full];
+        for (int l = 0; l < m; ++l) {
+          const index_t nj = (g.Wo - l + m - 1) / m;  // tiles whose column l is inside the image
+          const T* yl = Y[l];
+          if (accumulate)
+            for (index_t j = 0; j < nj; ++j) yr[m * j + l] += yl[j] + b;
+          else
+            for (index_t j = 0; j < nj; ++j) yr[m * j + l] = yl[j] + b;
+        }
       }
     }
   });
 }
 
 /// Mdy[xi][o][t] = (A dY_t[o] A^T)[xi] (adjoint of output_transform); dY is zero past Ho / Wo.
-/// 1-D A: (a0, a0 + a1, a0 - a1, -a1).
-template <class T>
+template <int m, class T>
 void grad_transform(const T* dy, const Geom& g, index_t r0, index_t r1, index_t o0, index_t o1, T* Mdy, index_t Tb) {
-  const index_t tx = g.tx(), ty = g.ty(), P = g.Ho * g.Wo, OT = g.O * Tb;
+  constexpr int a = m + 2;
+  const index_t tx = g.tx(), ty = g.ty(), P = g.Ho * g.Wo, OT = g.O * Tb, tr = round_lanes(tx);
   parallel_for(o0, o1, [&](index_t o) {
-    T* buf = scratch<T>(static_cast<std::size_t>(12 * tx)).data();
-    T *e[2], *od[2], *p[2][4];  // e / od: even / odd columns of the two dY rows; p[i][k]: A over columns
-    for (int i = 0; i < 2; ++i) {
-      e[i] = buf + 2 * i * tx, od[i] = buf + (2 * i + 1) * tx;
-      for (int k = 0; k < 4; ++k) p[i][k] = buf + (4 + 4 * i + k) * tx;
+    T* buf = scratch<T>(static_cast<std::size_t>((m + m * a) * tr)).data();
+    T *Ph[m], *Q[m][a];  // Ph[l]: column l of each tile of one dY row; Q[i][k]: A over columns
+    for (int l = 0; l < m; ++l) {
+      Ph[l] = buf + l * tr;
+      for (int k = 0; k < a; ++k) Q[l][k] = buf + (m + a * l + k) * tr;
     }
-    const index_t full = g.Wo / 2;
     for (index_t r = r0; r < r1; ++r) {
-      const index_t n = r / ty, oy = 2 * (r % ty);
+      const index_t n = r / ty, oy = m * (r % ty);
       const T* yo = dy + n * g.O * P + o * P;
-      const int rows = oy + 1 < g.Ho ? 2 : 1;
-      for (int i = 0; i < rows; ++i) {
+      for (int i = 0; i < m; ++i) {
+        if (oy + i >= g.Ho) {
+          for (int k = 0; k < a; ++k) std::fill_n(Q[i][k], tx, T(0));
+          continue;
+        }
         const T* yr = yo + (oy + i) * g.Wo;
-        take_even(yr, tx, e[i]);  // tx even columns (the last one exists even when Wo is odd)
-        take_even(yr + 1, full, od[i]);
-        if (full < tx) od[i][full] = T(0);
-        a4(e[i], od[i], tx, p[i][0], p[i][1], p[i][2], p[i][3]);
+        for (int l = 0; l < m; ++l) {
+          const index_t nj = (g.Wo - l + m - 1) / m;
+          for (index_t j = 0; j < nj; ++j) Ph[l][j] = yr[m * j + l];
+          std::fill(Ph[l] + nj, Ph[l] + tx, T(0));
+        }
+        lanes<Tiles<m>::AT, true, 1>(Ph, tx, Q[i]);
       }
-      if (rows == 1)
-        for (int k = 0; k < 4; ++k) std::fill_n(p[1][k], tx, T(0));
       T* mt = Mdy + o * Tb + (r - r0) * tx;
-      for (int k = 0; k < 4; ++k)  // A over rows
-        a4(p[0][k], p[1][k], tx, mt + k * OT, mt + (4 + k) * OT, mt + (8 + k) * OT, mt + (12 + k) * OT);
+      for (int k = 0; k < a; ++k) {  // A over rows
+        const T* in[m];
+        T* out[a];
+        for (int i = 0; i < m; ++i) in[i] = Q[i][k];
+        for (int q = 0; q < a; ++q) out[q] = mt + (a * q + k) * OT;
+        lanes<Tiles<m>::AT, true, 1>(in, tx, out);
+      }
     }
   });
 }
 
-/// Tile rows per block: V (16 x Cin x T) and M (16 x Cout x T) kept near
+/// Output tile size: m = 4 (4x fewer multiplies than direct) once the output has
+/// at least 8 rows and columns, else m = 2 (less padding waste on tiny maps).
+/// winograd_tile() = 2 or 4 forces one (tests, benchmarks); 0 is automatic.
+inline index_t& winograd_tile() {
+  static index_t v = 0;
+  return v;
+}
+inline index_t tile_for(index_t Ho, index_t Wo) {
+  if (winograd_tile() == 2 || winograd_tile() == 4) return winograd_tile();
+  return std::min(Ho, Wo) >= 8 ? 4 : 2;
+}
+
+/// Tile rows per block: V (alpha^2 x Cin x T) and M (alpha^2 x Cout x T) kept near
 /// block_floats() each (L2-resident between transform and GEMM), but with at
 /// least max(Cin, Cout) tiles so that streaming U[xi] (Cout x Cin) into each
-/// GEMM costs no more than V[xi] (Cin x T). Measured (1 thread, fwd+bwd,
+/// GEMM costs no more than V[xi] (Cin x T). Measured for m = 2 (1 thread, fwd+bwd,
 /// docs/performance.md): 64 and 128 channels prefer 2^18 floats (256 and 128
 /// tiles); at 256 channels the 256-tile floor beats 64-tile blocks by ~12%.
 inline index_t& block_floats() {  // tunable (tests force one tile row per block)
@@ -294,53 +360,75 @@ inline index_t& block_floats() {  // tunable (tests force one tile row per block
   return v;
 }
 inline index_t block_rows(const Geom& g) {
-  const index_t cmax = std::max(g.C, g.O), tx = std::max<index_t>(1, g.tx());
-  const index_t by_cache = block_floats() / std::max<index_t>(1, 16 * cmax * tx);
-  const index_t by_weights = block_floats() > 16 * cmax * tx ? (cmax + tx - 1) / tx : 1;  // tests: 1 row
+  const index_t cmax = std::max(g.C, g.O), tx = std::max<index_t>(1, g.tx()), per_row = g.a2() * cmax * tx;
+  const index_t by_cache = block_floats() / std::max<index_t>(1, per_row);
+  const index_t by_weights = block_floats() > per_row ? (cmax + tx - 1) / tx : 1;  // tests: 1 row
   return std::clamp<index_t>(std::max(by_cache, by_weights), 1, g.rows());
 }
 
-/// y = conv3x3_s1(x, w) (+ bias) over images [n0, n1); U = weight_transform(w).
-/// GEMMs and transforms use the pool when called outside a parallel region.
-template <class T>
-void forward(const T* x, const T* U, const T* bias, const Geom& g, index_t n0, index_t n1, T* y) {
-  const index_t rb = block_rows(g), Tb = rb * g.tx();
+/// Row stride of the V / M matrices of a block of Tb tiles: the transforms' full-width
+/// lanes may run up to kLanes - 1 tiles past a block's last tile (see lanes).
+inline index_t block_ld(index_t Tb) { return round_lanes(Tb) + kLanes; }
+
+template <int m, class T>
+void forward_m(const T* x, const T* U, const T* bias, const Geom& g, index_t n0, index_t n1, T* y) {
+  const index_t rb = block_rows(g), Tb = block_ld(rb * g.tx()), A2 = g.a2();
   // Tensor storage comes from the caching pool: no page faults on every call.
-  Tensor<T> Vt = Tensor<T>::empty(Shape{16 * g.C * Tb}), Mt = Tensor<T>::empty(Shape{16 * g.O * Tb});
+  Tensor<T> Vt = Tensor<T>::empty(Shape{A2 * g.C * Tb}), Mt = Tensor<T>::empty(Shape{A2 * g.O * Tb});
   T *V = Vt.data(), *M = Mt.data();
   for (index_t r0 = n0 * g.ty(); r0 < n1 * g.ty(); r0 += rb) {
     const index_t r1 = std::min(n1 * g.ty(), r0 + rb), T1 = (r1 - r0) * g.tx();
-    input_transform(x, g, r0, r1, 0, g.C, V, Tb);
-    for (int xi = 0; xi < 16; ++xi)
+    input_transform<m>(x, g, r0, r1, 0, g.C, V, Tb);
+    for (index_t xi = 0; xi < A2; ++xi)
       gemm<T>(false, false, g.O, T1, g.C, T(1), U + xi * g.O * g.C, g.C, V + xi * g.C * Tb, Tb, T(0),
               M + xi * g.O * Tb, Tb);
-    output_transform(M, g, r0, r1, 0, g.O, bias, false, y, Tb);
+    output_transform<m>(M, g, r0, r1, 0, g.O, bias, false, y, Tb);
   }
 }
 
-/// Backward over images [n0, n1): dU += sum_t Mdy V^T (when dU), dx += adjoint (when dx).
-template <class T>
-void backward(const T* x, const T* dy, const T* U, const Geom& g, index_t n0, index_t n1, T* dU, T* dx) {
-  const index_t rb = block_rows(g), Tb = rb * g.tx();
-  // Tensor storage comes from the caching pool: no page faults on every call.
-  Tensor<T> Vt = Tensor<T>::empty(Shape{16 * g.C * Tb}), Mt = Tensor<T>::empty(Shape{16 * g.O * Tb});
+template <int m, class T>
+void backward_m(const T* x, const T* dy, const T* U, const Geom& g, index_t n0, index_t n1, T* dU, T* dx) {
+  const index_t rb = block_rows(g), Tb = block_ld(rb * g.tx()), A2 = g.a2();
+  Tensor<T> Vt = Tensor<T>::empty(Shape{A2 * g.C * Tb}), Mt = Tensor<T>::empty(Shape{A2 * g.O * Tb});
   T *V = Vt.data(), *M = Mt.data();
   for (index_t r0 = n0 * g.ty(); r0 < n1 * g.ty(); r0 += rb) {
     const index_t r1 = std::min(n1 * g.ty(), r0 + rb), T1 = (r1 - r0) * g.tx();
-    grad_transform(dy, g, r0, r1, 0, g.O, M, Tb);
+    grad_transform<m>(dy, g, r0, r1, 0, g.O, M, Tb);
     if (dU) {
-      input_transform(x, g, r0, r1, 0, g.C, V, Tb);
-      for (int xi = 0; xi < 16; ++xi)
+      input_transform<m>(x, g, r0, r1, 0, g.C, V, Tb);
+      for (index_t xi = 0; xi < A2; ++xi)
         gemm<T>(false, true, g.O, g.C, T1, T(1), M + xi * g.O * Tb, Tb, V + xi * g.C * Tb, Tb, T(1),
                 dU + xi * g.O * g.C, g.C);
     }
     if (dx) {
-      for (int xi = 0; xi < 16; ++xi)
+      for (index_t xi = 0; xi < A2; ++xi)
         gemm<T>(true, false, g.C, T1, g.O, T(1), U + xi * g.O * g.C, g.C, M + xi * g.O * Tb, Tb, T(0),
                 V + xi * g.C * Tb, Tb);
-      input_transform_adjoint(V, g, r0, r1, 0, g.C, dx, Tb);
+      input_transform_adjoint<m>(V, g, r0, r1, 0, g.C, dx, Tb);
     }
   }
+}
+
+/// U = weight_transform(w) for tile g.m, shape [alpha^2, O, C].
+template <class T>
+void weight_transform(const T* w, const Geom& g, T* U) {
+  g.m == 4 ? weight_transform<4>(w, g.O, g.C, U) : weight_transform<2>(w, g.O, g.C, U);
+}
+/// dw += adjoint of weight_transform for tile g.m.
+template <class T>
+void weight_transform_adjoint(const T* dU, const Geom& g, T* dw) {
+  g.m == 4 ? weight_transform_adjoint<4>(dU, g.O, g.C, dw) : weight_transform_adjoint<2>(dU, g.O, g.C, dw);
+}
+/// y = conv3x3_s1(x, w) (+ bias) over images [n0, n1); U = weight_transform(w).
+/// GEMMs and transforms use the pool when called outside a parallel region.
+template <class T>
+void forward(const T* x, const T* U, const T* bias, const Geom& g, index_t n0, index_t n1, T* y) {
+  g.m == 4 ? forward_m<4>(x, U, bias, g, n0, n1, y) : forward_m<2>(x, U, bias, g, n0, n1, y);
+}
+/// Backward over images [n0, n1): dU += sum_t Mdy V^T (when dU), dx += adjoint (when dx).
+template <class T>
+void backward(const T* x, const T* dy, const T* U, const Geom& g, index_t n0, index_t n1, T* dU, T* dx) {
+  g.m == 4 ? backward_m<4>(x, dy, U, g, n0, n1, dU, dx) : backward_m<2>(x, dy, U, g, n0, n1, dU, dx);
 }
 
 }  // namespace mssplace::ops::detail::winograd
