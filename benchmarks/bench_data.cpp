@@ -7,6 +7,8 @@
 // smoke-filter: ^BM_LoadCloud$|^BM_LoadAll/4$
 #include <benchmark/benchmark.h>
 
+#include "bench_main.hpp"
+
 #include <filesystem>
 #include <mssplace/data/augment_cloud.hpp>
 #include <mssplace/data/augment_image.hpp>
@@ -146,4 +148,4 @@ BENCHMARK_CAPTURE(BM_Synth, tiny, "tiny")->Unit(benchmark::kSecond)->Iterations(
 BENCHMARK_CAPTURE(BM_Synth, small, "small")->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 BENCHMARK_CAPTURE(BM_Synth, full, "full")->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 
-BENCHMARK_MAIN();
+MSSPLACE_BENCHMARK_MAIN();

@@ -6,6 +6,8 @@
 // smoke-filter: ^(BM_GeluFwdBwd/256/512|BM_SoftmaxFwdBwd/64/64/64|BM_BmmFwdBwd/64/64/256)$
 #include <benchmark/benchmark.h>
 
+#include "bench_main.hpp"
+
 #include <mssplace/ops/activation.hpp>
 #include <mssplace/ops/bmm.hpp>
 #include <mssplace/ops/gem.hpp>
@@ -102,4 +104,4 @@ BENCHMARK(BM_GeMFwd)->Args({256, 14, 20})->Unit(benchmark::kMillisecond)->UseRea
 
 }  // namespace
 
-BENCHMARK_MAIN();
+MSSPLACE_BENCHMARK_MAIN();

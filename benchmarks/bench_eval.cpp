@@ -9,6 +9,8 @@
 // smoke-filter: ^BM_(KnnExact/2000/100/64/25|HnswBuild/5000/32|HnswSearch/5000/32/64)(/iterations:1)?/real_time$
 #include <benchmark/benchmark.h>
 
+#include "bench_main.hpp"
+
 #include <map>
 #include <memory>
 #include <mssplace/core/rng.hpp>
@@ -112,4 +114,4 @@ BENCHMARK(BM_HnswBuild)->Args({5000, 32})->Args({100000, 256})->Args({1000000, 2
 BENCHMARK(BM_HnswSearch)->Args({5000, 32, 64})->Args({100000, 256, 64})->Args({100000, 256, 128})
     ->Args({1000000, 256, 64})->Args({1000000, 256, 128})->Unit(benchmark::kMillisecond)->UseRealTime();
 
-BENCHMARK_MAIN();
+MSSPLACE_BENCHMARK_MAIN();

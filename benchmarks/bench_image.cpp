@@ -5,6 +5,8 @@
 // process's peak resident set (getrusage), meaningful when one case runs per process.
 // smoke-filter: ^BM_Image(EvalFwd|TrainStep)/1/64/64/real_time$
 #include <benchmark/benchmark.h>
+
+#include "bench_main.hpp"
 #include <sys/resource.h>
 
 #include <mssplace/models/image_branch.hpp>
@@ -63,4 +65,4 @@ void BM_ImageTrainStep(benchmark::State& state) {
 BENCHMARK(BM_ImageTrainStep)->Args({1, 64, 64})->Args({8, 256, 320})->Unit(benchmark::kMillisecond)->UseRealTime();
 }  // namespace
 
-BENCHMARK_MAIN();
+MSSPLACE_BENCHMARK_MAIN();

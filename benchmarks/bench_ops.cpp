@@ -5,6 +5,8 @@
 // smoke-filter: ^(BM_Sgemm/512|BM_Conv2dFwd/256/16/20|BM_BatchNormFwdBwd/64/32/40|BM_MaxPool2dFwdBwd/64/64/80|BM_GeMFwdBwd/256/14/20)/real_time$
 #include <benchmark/benchmark.h>
 
+#include "bench_main.hpp"
+
 #include <mssplace/ops/batch_norm.hpp>
 #include <mssplace/ops/conv2d.hpp>
 #include <mssplace/ops/gemm.hpp>
@@ -178,4 +180,4 @@ BENCHMARK(BM_GeMFwdBwd)->Args({256, 14, 20})->Unit(benchmark::kMillisecond)->Use
 
 }  // namespace
 
-BENCHMARK_MAIN();
+MSSPLACE_BENCHMARK_MAIN();

@@ -6,6 +6,8 @@
 // smoke-filter: ^BM_AdamStep/64/44509$
 #include <benchmark/benchmark.h>
 
+#include "bench_main.hpp"
+
 #include <mssplace/core/rng.hpp>
 #include <mssplace/optim/adam.hpp>
 #include <mssplace/optim/sgd.hpp>
@@ -56,4 +58,4 @@ BENCHMARK(BM_SgdMomentumStep)->Args({64, 44509})->Unit(benchmark::kMillisecond)-
 
 }  // namespace
 
-BENCHMARK_MAIN();
+MSSPLACE_BENCHMARK_MAIN();

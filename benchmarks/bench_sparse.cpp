@@ -12,6 +12,8 @@
 // smoke-filter: ^(BM_SparseKernelMap/4096|BM_SparseConvFwd/4096/64)/real_time$
 #include <benchmark/benchmark.h>
 
+#include "bench_main.hpp"
+
 #include <mssplace/models/minkloc3d.hpp>
 #include <mssplace/sparse/quantize.hpp>
 
@@ -181,4 +183,4 @@ BENCHMARK(BM_CloudFwdBwd)->Arg(16)->Unit(benchmark::kMillisecond)->UseRealTime()
 BENCHMARK(BM_CloudFwd)->Arg(16)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_CloudMaps)->Arg(16)->Unit(benchmark::kMillisecond)->UseRealTime();
 
-BENCHMARK_MAIN();
+MSSPLACE_BENCHMARK_MAIN();

@@ -11,6 +11,8 @@
 // smoke-filter: ^BM_TextTfidf(PcaFitTransform|FitTransform)/500/real_time$
 #include <benchmark/benchmark.h>
 
+#include "bench_main.hpp"
+
 #include <cstdint>
 #include <cstdlib>
 #include <mssplace/io/atomic_file.hpp>
@@ -95,4 +97,4 @@ BENCHMARK(BM_TextTfidfFitTransform)->Arg(500)->Arg(20000)->Unit(benchmark::kMill
 BENCHMARK(BM_TextTfidfPcaFitTransform)->Arg(500)->Arg(20000)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_TextTfidfPcaTransform)->Arg(20000)->Unit(benchmark::kMillisecond)->UseRealTime();
 
-BENCHMARK_MAIN();
+MSSPLACE_BENCHMARK_MAIN();

@@ -8,6 +8,8 @@
 // smoke-filter: ^BM_MiningLoss/16$
 #include <benchmark/benchmark.h>
 
+#include "bench_main.hpp"
+
 #include <mssplace/train/unimodal.hpp>
 
 namespace ms = mssplace;
@@ -86,8 +88,11 @@ void BM_MiningLoss(benchmark::State& state) {
   const auto masks = ms::make_masks(batch_positions(b));
   ms::BatchHardMiner miner;
   ms::TripletMarginLoss<> loss;
+  // One Context, cleared each step: constructing one (it seeds an mt19937_64)
+  // belongs to the training step (BM_TrainStep), not to mining + loss.
+  ms::Context<float> ctx(ms::Mode::train);
   for (auto _ : state) {
-    ms::Context<float> ctx(ms::Mode::train);
+    ctx.clear();
     auto emb = ctx.input(x, true);
     auto t = miner.mine(ms::EuclideanDistance{}.matrix(x), masks);
     auto r = loss(emb, t);
@@ -107,4 +112,4 @@ BENCHMARK(BM_TrainStep)
     ->MinTime(0.5);
 BENCHMARK(BM_MiningLoss)->Arg(16)->Arg(128)->Unit(benchmark::kMicrosecond)->UseRealTime();
 
-BENCHMARK_MAIN();
+MSSPLACE_BENCHMARK_MAIN();

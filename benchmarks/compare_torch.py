@@ -31,8 +31,15 @@ By default torch runs with the TUNED glibc allocator of pytorch-baseline.md
 (MALLOC_MMAP_THRESHOLD_/MALLOC_TRIM_THRESHOLD_ raised, set by re-executing this
 script), the fair comparison for mssplace's caching allocator; --default-malloc
 turns that off.
+
+Both sides run the same OpenBLAS kernels: OPENBLAS_CORETYPE if set, else SkylakeX
+where the mssplace binaries would switch to it (ops/blas_kernels.hpp: an AVX-512
+CPU that Debian's OpenBLAS 0.3.21 maps to its Haswell/Zen AVX2 kernels), else
+OpenBLAS's own choice. PyTorch's convolutions (oneDNN) pick AVX-512 themselves.
 """
 import argparse
+import ctypes
+import ctypes.util
 import importlib.util
 import json
 import os
@@ -44,6 +51,23 @@ import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 TUNED = {"MALLOC_MMAP_THRESHOLD_": "1000000000000", "MALLOC_TRIM_THRESHOLD_": "1000000000000"}
+
+
+def blas_coretype(env):
+    """The OPENBLAS_CORETYPE both sides get (None: OpenBLAS's own choice)."""
+    if "OPENBLAS_CORETYPE" in env:
+        return env["OPENBLAS_CORETYPE"]
+    try:
+        with open("/proc/cpuinfo") as f:
+            flags = next((l.split(":", 1)[1].split() for l in f if l.startswith("flags")), [])
+        if not {"avx512f", "avx512bw", "avx512dq", "avx512vl"} <= set(flags):
+            return None
+        lib = ctypes.CDLL(ctypes.util.find_library("openblas") or "libopenblas.so.0")
+        lib.openblas_get_corename.restype = ctypes.c_char_p
+        core = lib.openblas_get_corename().decode()
+    except (OSError, AttributeError):
+        return None
+    return "SkylakeX" if core in ("Haswell", "Zen") else None
 
 
 def parse_args():
@@ -126,6 +150,9 @@ def main():
     want = {"OMP_NUM_THREADS": str(a.threads), "OPENBLAS_NUM_THREADS": str(a.threads)}
     if not a.default_malloc:
         want.update(TUNED)
+    core = blas_coretype(env)
+    if core:
+        want["OPENBLAS_CORETYPE"] = core
     if any(env.get(k) != v for k, v in want.items()):  # glibc and libgomp read these at start-up
         env.update(want)
         os.execve(sys.executable, [sys.executable] + sys.argv, env)
@@ -146,7 +173,7 @@ def main():
         return 1
     print(f"# threads {a.threads}, {a.reps} interleaved reps, torch {torch.__version__}, "
           f"torch malloc {'default' if a.default_malloc else 'TUNED'}, build {a.build}, "
-          f"{'CPU' if a.cpu_time else 'wall'} time", file=sys.stderr)
+          f"{'CPU' if a.cpu_time else 'wall'} time, OpenBLAS kernels {core or 'default'}", file=sys.stderr)
     for r in rows:
         if r.get("setup"):
             r["setup"]()

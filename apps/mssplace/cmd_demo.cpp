@@ -37,9 +37,7 @@ struct Branch {
   int epochs;
   int validate_every;
   index_t batch_limit;      ///< dynamic batch size cap (LiDAR steps grow superlinearly with the batch)
-  std::string init_from;    ///< branch whose best weights this one starts from ("" = scratch)
   double voxel = 0.02;      ///< LiDAR quantisation (0.5 m in a 25 m-scaled submap)
-  double lr = 1e-3;         ///< Adam learning rate (lower when fine-tuning from init_from)
 };
 
 /// 1 / (RMS distance of the rows to their centroid): multiplying a branch's
@@ -99,11 +97,11 @@ void run(const Args& a) {
   auto ep = [&](int e) { return std::max(1, static_cast<int>(e * a.epoch_scale + 0.5)); };
   // Sized on a quiet 2-core machine (about 9 minutes in all): a LiDAR epoch is
   // ~17 s, an I(F) epoch ~8 s, an I(A) or S(A) epoch (four cameras) ~30 s.
-  const std::vector<Branch> branches{{"L", Modality::lidar, "F", ep(10), 2, 32, ""},
-                                     {"I(F)", Modality::image, "F", ep(8), 2, 32, ""},
-                                     {"I(A)", Modality::image, "A", ep(10), 2, 32, ""},
-                                     {"S(A)", Modality::semantic, "A", ep(2), 1, 32, ""},
-                                     {"T(A)", Modality::text, "A", ep(30), 5, 128, ""}};
+  const std::vector<Branch> branches{{"L", Modality::lidar, "F", ep(10), 2, 32},
+                                     {"I(F)", Modality::image, "F", ep(8), 2, 32},
+                                     {"I(A)", Modality::image, "A", ep(10), 2, 32},
+                                     {"S(A)", Modality::semantic, "A", ep(2), 1, 32},
+                                     {"T(A)", Modality::text, "A", ep(30), 5, 128}};
   std::map<std::string, Tensor<float>> desc;
   std::map<std::string, std::string> weights;
   std::map<std::string, double> train_seconds, scale;
@@ -124,8 +122,6 @@ void run(const Args& a) {
     c.validate_every = b.validate_every;
     c.batch_limit = b.batch_limit;
     c.voxel = b.voxel;
-    c.lr = b.lr;
-    if (!b.init_from.empty()) c.init_from = weights.at(b.init_from);
     const auto tb = std::chrono::steady_clock::now();
     const double cb = cpu_now();
     std::printf("== training %s (%s, cameras %s, %d epochs)\n", b.name.c_str(), modality_name(b.modality),

@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <iostream>
 #include <mssplace/core/error.hpp>
+#include <mssplace/ops/blas_kernels.hpp>
 
 #include "command.hpp"
 #include "infer_registry.hpp"
@@ -18,6 +19,8 @@ std::vector<InferModel>& infer_models() {
 }  // namespace mssplace::cli
 
 int main(int argc, char** argv) {
+  // OpenBLAS's AVX-512 kernels on CPUs its table does not know (re-executes once)
+  mssplace::ops::prefer_avx512_blas(argv);
   CLI::App app{"mssplace: multimodal place recognition (MSSPlace) on the CPU"};
   app.require_subcommand(1);
   auto& cmds = mssplace::cli::registry();

@@ -72,6 +72,16 @@ double scaled_error(const Tensor<float>& got, const Tensor<double>& want) {
   return err / scale;
 }
 
+/// A one-tensor safetensors file in the scratch folder (the bad-input cases).
+template <class T>
+fs::path write_input(const std::string& file, const std::string& key, const Tensor<T>& t) {
+  io::SafeTensors s;
+  s.put(key, t);
+  const fs::path p = scratch() / file;
+  s.save(p.string());
+  return p;
+}
+
 /// The image-branch golden's inputs for one case, with the case prefix stripped.
 io::SafeTensors case_inputs(const io::SafeTensors& g, const std::string& name) {
   io::SafeTensors in;
@@ -146,22 +156,16 @@ TEST_SUITE("apps") {
     }
     SUBCASE("unknown model name") { expect_fail(infer_args("resnet50", w, in, out), "unknown model 'resnet50'"); }
     SUBCASE("wrong shape: a 1-channel mask fed to the image model") {
-      io::SafeTensors bad;
-      bad.put("images_front", Tensor<float>({1, 1, 35, 43}));
-      bad.save((scratch() / "bad_shape.safetensors").string());
-      expect_fail(infer_args("image", w, scratch() / "bad_shape.safetensors", out), "images_front");
+      const auto bad = write_input("bad_shape.safetensors", "images_front", Tensor<float>({1, 1, 35, 43}));
+      expect_fail(infer_args("image", w, bad, out), "images_front");
     }
     SUBCASE("wrong dtype") {
-      io::SafeTensors bad;
-      bad.put("images_front", Tensor<double>({1, 3, 35, 43}));
-      bad.save((scratch() / "bad_dtype.safetensors").string());
-      expect_fail(infer_args("image", w, scratch() / "bad_dtype.safetensors", out), "F64");
+      const auto bad = write_input("bad_dtype.safetensors", "images_front", Tensor<double>({1, 3, 35, 43}));
+      expect_fail(infer_args("image", w, bad, out), "F64");
     }
     SUBCASE("no camera key") {
-      io::SafeTensors bad;
-      bad.put("masks_front", Tensor<float>({1, 1, 35, 43}));
-      bad.save((scratch() / "no_cam.safetensors").string());
-      expect_fail(infer_args("image", w, scratch() / "no_cam.safetensors", out), "images_");
+      const auto bad = write_input("no_cam.safetensors", "masks_front", Tensor<float>({1, 1, 35, 43}));
+      expect_fail(infer_args("image", w, bad, out), "images_");
     }
     SUBCASE("weights of the other branch (strict names and shapes)") {
       const fs::path sw = scratch() / "sem_weights.safetensors";

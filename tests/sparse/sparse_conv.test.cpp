@@ -173,9 +173,11 @@ TEST_SUITE("sparse") {
     auto [y1, gx1, gw1] = run(1);
     auto [y2, gx2, gw2] = run(std::max(2, nt));
     set_num_threads(nt);
-    CHECK(testing::max_rel_diff(y2, y1, 1e-2) < 1e-4);  // float summation order only
-    CHECK(testing::max_rel_diff(gx2, gx1, 1e-2) < 1e-4);
-    CHECK(testing::max_rel_diff(gw2, gw1, 1e-2) < 1e-4);
+    // float summation order only (a weight-gradient entry sums thousands of products,
+    // so it is compared to the tensor's scale, not to its own, possibly cancelled, value)
+    CHECK(testing::max_scaled_diff(y2, y1) < 1e-5);
+    CHECK(testing::max_scaled_diff(gx2, gx1) < 1e-5);
+    CHECK(testing::max_scaled_diff(gw2, gw1) < 1e-5);
   }
 
   TEST_CASE("kernel maps built from per-sample tables equal a brute-force search (interleaved samples)") {

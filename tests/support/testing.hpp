@@ -46,4 +46,17 @@ double max_rel_diff(const A& a, const B& b, double atol = 1e-6) {
   return worst;
 }
 
+/// max |a - b| / max |b|: for sums whose order differs (threads, bins), where an
+/// element that nearly cancels has no meaningful elementwise relative error.
+template <class A, class B>
+double max_scaled_diff(const A& a, const B& b) {
+  REQUIRE(a.numel() == b.numel());
+  double worst = 0, scale = 0;
+  for (mssplace::index_t i = 0; i < a.numel(); ++i) {
+    worst = std::max(worst, std::abs(double(a[i]) - double(b[i])));
+    scale = std::max(scale, std::abs(double(b[i])));
+  }
+  return scale > 0 ? worst / scale : worst;
+}
+
 }  // namespace testing

@@ -53,6 +53,50 @@ TEST_SUITE("train") {
     }
   }
 
+  TEST_CASE("float kernels: exact zeros, bitwise ties and symmetry, the same picks and values as double") {
+    // Sizes off the 4-row blocks and 16-lane vectors, duplicated rows at every residue.
+    const index_t b = 37, d = 35;
+    Tensor<float> x = testing::random_tensor_f({b, d}, 5);
+    for (index_t r = 5; r < b; r += 6)
+      for (index_t e = 0; e < d; ++e) x[r * d + e] = x[e];
+    const Tensor<float> m = EuclideanDistance{}.matrix(x);
+    const Tensor<double> md = EuclideanDistance{}.matrix(x.cast<double>());
+    for (index_t i = 0; i < b; ++i)
+      for (index_t j = 0; j < b; ++j) {
+        CAPTURE(i);
+        CAPTURE(j);
+        CHECK(m[i * b + j] == m[j * b + i]);
+        if (i % 6 == 5) CHECK(m[i * b + j] == m[j]);  // row i repeats row 0
+        CHECK(double(m[i * b + j]) == doctest::Approx(md[i * b + j]).epsilon(1e-5));
+      }
+    for (index_t i = 0; i < b; ++i) CHECK(m[i * b + i] == 0.0f);
+    // the miner's float path picks what the double path picks on the same values
+    std::vector<Position> pos;
+    for (index_t i = 0; i < b; ++i) pos.push_back({20.0 * double(i / 3), 3.0 * double(i % 3)});
+    const auto masks = make_masks(pos);
+    BatchHardMiner mf, mdbl;
+    const Triplets t = mf.mine(m, masks), td = mdbl.mine(m.cast<double>(), masks);
+    CHECK(t.anchors == td.anchors);
+    CHECK(t.positives == td.positives);
+    CHECK(t.negatives == td.negatives);
+    // pair distances equal the matrix bitwise; loss and gradient match double
+    Context<float> cf(Mode::train);
+    Context<double> cd(Mode::train);
+    auto xf = cf.input(x, true);
+    auto xd = cd.input(x.cast<double>(), true);
+    TripletMarginLoss loss({.margin = 5.0});
+    auto rf = loss(xf, t);
+    auto rd = loss(xd, t);
+    CHECK(rf.stats.num_non_zero == rd.stats.num_non_zero);
+    CHECK(rf.loss.item() == doctest::Approx(rd.loss.item()).epsilon(1e-5));
+    auto pf = EuclideanDistance{}.pairs(xf, t.anchors, t.negatives);
+    for (std::size_t q = 0; q < t.size(); ++q)
+      CHECK(pf.value()[static_cast<index_t>(q)] == m[t.anchors[q] * b + t.negatives[q]]);
+    cf.backward(rf.loss);
+    cd.backward(rd.loss);
+    CHECK(testing::max_rel_diff(xf.grad().cast<double>(), xd.grad(), 1e-6) < 1e-4);
+  }
+
   TEST_CASE("no triplets: zero loss, zero gradient, rate 1") {
     Context<double> ctx(Mode::train);
     auto x = ctx.input(testing::random_tensor({4, 3}, 1), true);

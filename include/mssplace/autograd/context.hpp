@@ -156,26 +156,12 @@ class Context {
   /// grad_sink(input) for each input that returns non-null.
   template <class F>
   Var<T> record(const char* op, Tensor<T> value, std::initializer_list<Var<T>> inputs, F&& backward) {
-    bool needs = false;
-    if (grad_enabled_)
-      for (const Var<T>& v : inputs) needs = needs || requires_grad(v);
-    if (!needs) return off_tape(std::move(value), op);  // the closure (and what it captured) dies here
-    auto& n = push(std::move(value), op);
-    n.requires_grad = true;
-    n.backward = std::make_unique<detail::Backward<T, std::decay_t<F>>>(std::forward<F>(backward));
-    return last();
+    return record_any(op, std::move(value), inputs, std::forward<F>(backward));
   }
   /// Like record, for ops whose inputs are a run-time list (sum, concat, stack).
   template <class F>
   Var<T> record_n(const char* op, Tensor<T> value, const std::vector<Var<T>>& inputs, F&& backward) {
-    bool needs = false;
-    if (grad_enabled_)
-      for (const Var<T>& v : inputs) needs = needs || requires_grad(v);
-    if (!needs) return off_tape(std::move(value), op);  // the closure (and what it captured) dies here
-    auto& n = push(std::move(value), op);
-    n.requires_grad = true;
-    n.backward = std::make_unique<detail::Backward<T, std::decay_t<F>>>(std::forward<F>(backward));
-    return last();
+    return record_any(op, std::move(value), inputs, std::forward<F>(backward));
   }
 
   /// Gradient tensor of v to accumulate into (zero-filled if nothing reached v yet),
@@ -274,6 +260,17 @@ class Context {
     n.value = std::move(value);
     n.op = op;
     return n;
+  }
+  template <class Inputs, class F>
+  Var<T> record_any(const char* op, Tensor<T> value, const Inputs& inputs, F&& backward) {
+    bool needs = false;
+    if (grad_enabled_)
+      for (const Var<T>& v : inputs) needs = needs || requires_grad(v);
+    if (!needs) return off_tape(std::move(value), op);  // the closure (and what it captured) dies here
+    auto& n = push(std::move(value), op);
+    n.requires_grad = true;
+    n.backward = std::make_unique<detail::Backward<T, std::decay_t<F>>>(std::forward<F>(backward));
+    return last();
   }
   detail::Node<T>* grad_node(const Var<T>& v) {
     if (!v.on_tape()) return nullptr;

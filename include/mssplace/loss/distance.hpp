@@ -4,11 +4,16 @@
 // plain L2 on raw descriptors, never normalised (reference §1.2, §8.2).
 //   matrix(x): the detached [B, B] distance matrix the miner reads;
 //   pairs(x, i, j): a differentiable vector d_k = ||x_{i_k} - x_{j_k}||.
+#include <algorithm>
 #include <cmath>
+#include <cstring>
+#include <type_traits>
+#include <utility>
 #include <vector>
 
 #include "mssplace/autograd/context.hpp"
 #include "mssplace/core/parallel.hpp"
+#include "mssplace/loss/distance_kernel.hpp"
 
 namespace mssplace {
 
@@ -20,6 +25,41 @@ struct EuclideanDistance {
     check_rank("EuclideanDistance", "embeddings", x.shape(), 2);
     const index_t b = x.dim(0);
     Tensor<T> out = Tensor<T>::empty(Shape{b, b});
+#if MSSPLACE_VECTOR_EXT
+    if constexpr (std::is_same_v<T, float>) {
+      // 4 x 4 blocks of distances on and above the diagonal, mirrored (so the
+      // matrix is bitwise symmetric); each block's 16 square roots in one vector.
+      // Rows past b repeat row b - 1 and their results are dropped.
+      const index_t d = x.dim(1), nb = (b + 3) / 4;
+      const float* xp = x.data();
+      float* o = out.data();
+      auto row = [&](index_t i) { return xp + std::min(i, b - 1) * d; };
+      auto block_row = [&](index_t bi) {
+        const index_t i0 = 4 * bi;
+        const float* a[4] = {row(i0), row(i0 + 1), row(i0 + 2), row(i0 + 3)};
+        for (index_t j0 = i0; j0 < b; j0 += 4) {
+          const float* c[4] = {row(j0), row(j0 + 1), row(j0 + 2), row(j0 + 3)};
+          float s[16];
+          detail::squared_distances_4x4(a, c, d, s);
+          detail::sqrt_in_place(s, 16);
+          if (j0 != i0 && j0 + 4 <= b) {  // a whole block off the diagonal: four rows and their mirror
+            detail::store_4x4_and_transpose(s, o + i0 * b + j0, o + j0 * b + i0, b);
+            continue;
+          }
+          for (index_t r = 0; r < 4 && i0 + r < b; ++r)
+            for (index_t q = std::max<index_t>(0, i0 + r - j0); q < 4 && j0 + q < b; ++q)
+              o[(i0 + r) * b + j0 + q] = o[(j0 + q) * b + i0 + r] = s[4 * r + q];
+        }
+      };
+      // Block rows r and nb-1-r go to the same task so the triangle splits evenly;
+      // threads from b ~ 60 as the Eigen loop below (at b = 16 the whole matrix is ~1.5 us).
+      parallel_for(0, (nb + 1) / 2, [&](index_t r) {
+        block_row(r);
+        if (nb - 1 - r != r) block_row(nb - 1 - r);
+      }, 8);
+      return out;
+    }
+#endif
     const auto m = x.matrix();
     // Upper triangle only, mirrored: ||a - b|| and ||b - a|| are bitwise equal.
     // Rows r and b-1-r go to the same task so the triangle splits evenly.
@@ -38,7 +78,7 @@ struct EuclideanDistance {
   /// Backward: with u_k = (x_i - x_j) / d_k, dx_i += g_k u_k and dx_j -= g_k u_k;
   /// at d_k = 0 the subgradient 0 is used (torch.cdist does the same).
   template <class T>
-  Var<T> pairs(const Var<T>& x, const std::vector<index_t>& i, const std::vector<index_t>& j) const {
+  Var<T> pairs(const Var<T>& x, std::vector<index_t> i, std::vector<index_t> j) const {
     check_rank("EuclideanDistance::pairs", "embeddings", x.shape(), 2);
     MSSPLACE_CHECK(i.size() == j.size(), ShapeError, "EuclideanDistance::pairs: ", i.size(), " first indices but ",
                    j.size(), " second indices");
@@ -46,24 +86,97 @@ struct EuclideanDistance {
     for (std::size_t t = 0; t < i.size(); ++t)
       MSSPLACE_CHECK(i[t] >= 0 && i[t] < b && j[t] >= 0 && j[t] < b, ShapeError,
                      "EuclideanDistance::pairs: index pair (", i[t], ", ", j[t], ") outside a batch of ", b);
-    const auto m = x.value().matrix();
     Tensor<T> out = Tensor<T>::empty(Shape{k});
-    for (index_t t = 0; t < k; ++t) out[t] = (m.row(i[t]) - m.row(j[t])).norm();
+    forward_pairs(x.value(), i, j, out);
     Tensor<T> xv = x.value(), dv = out;
     return x.context().record("euclidean_pairs", std::move(out), {x},
-                              [x, i, j, xv, dv](Context<T>& c, const Tensor<T>& g) {
-                                auto* gx = c.grad_sink(x);
-                                if (!gx) return;
-                                auto gm = gx->matrix();
-                                const auto xm = xv.matrix();
-                                for (std::size_t t = 0; t < i.size(); ++t) {
-                                  const T d = dv[static_cast<index_t>(t)];
-                                  if (d == T(0)) continue;
-                                  const T s = g[static_cast<index_t>(t)] / d;
-                                  gm.row(i[t]) += s * (xm.row(i[t]) - xm.row(j[t]));
-                                  gm.row(j[t]) -= s * (xm.row(i[t]) - xm.row(j[t]));
-                                }
+                              [x, i = std::move(i), j = std::move(j), xv, dv](Context<T>& c, const Tensor<T>& g) {
+                                if (auto* gx = c.grad_sink(x)) backward_pairs(xv, i, j, dv, g, *gx);
                               });
+  }
+
+ private:
+  /// gx_r += sum over the pairs t that touch row r of s_t (x_r - x_other), s_t = g_t / d_t
+  /// (dx_i += g u, dx_j -= g u above). Gathered row by row, each row's pairs in order
+  /// of t (so a row sums in the same order as a loop over t): a gradient row is built
+  /// in registers instead of 2K scattered read-modify-writes of whole rows.
+  template <class T>
+  static void backward_pairs(const Tensor<T>& x, const std::vector<index_t>& i, const std::vector<index_t>& j,
+                             const Tensor<T>& d, const Tensor<T>& g, Tensor<T>& gx) {
+    const auto b = static_cast<std::size_t>(x.dim(0));
+    // row r's pairs are touch[start[r], start[r + 1]) once filled (counting sort)
+    std::vector<std::size_t> start(b + 2, 0);
+    for (std::size_t t = 0; t < i.size(); ++t)
+      if (d[static_cast<index_t>(t)] != T(0))
+        ++start[static_cast<std::size_t>(i[t]) + 2], ++start[static_cast<std::size_t>(j[t]) + 2];
+    for (std::size_t r = 2; r < b + 2; ++r) start[r] += start[r - 1];
+    std::vector<std::pair<index_t, T>> touch(start[b + 1]);  // (other row, s_t)
+    for (std::size_t t = 0; t < i.size(); ++t) {
+      const T dist = d[static_cast<index_t>(t)];
+      if (dist == T(0)) continue;  // subgradient 0
+      const T s = g[static_cast<index_t>(t)] / dist;
+      touch[start[static_cast<std::size_t>(i[t]) + 1]++] = {j[t], s};
+      touch[start[static_cast<std::size_t>(j[t]) + 1]++] = {i[t], s};
+    }
+    for (std::size_t r = 0; r < b; ++r) {
+      const std::pair<index_t, T>*lo = touch.data() + start[r], *hi = touch.data() + start[r + 1];
+      const auto row = static_cast<index_t>(r);
+#if MSSPLACE_VECTOR_EXT
+      if constexpr (std::is_same_v<T, float>) {
+        const index_t dim = x.dim(1);
+        float* gr = gx.data() + row * dim;
+        const float* xr = x.data() + row * dim;
+        // 64 columns in 4 registers across the row's pairs: 4 independent add chains,
+        // one load and store of the gradient per 16 columns.
+        auto columns = [&](index_t e0, auto chunks, index_t n) {
+          simd::f32x16 acc[chunks], xe[chunks];
+          for (int c = 0; c < chunks; ++c)
+            acc[c] = simd::load(gr + e0 + 16 * c, n), xe[c] = simd::load(xr + e0 + 16 * c, n);
+          for (auto* p = lo; p != hi; ++p) {
+            const float* xo = x.data() + p->first * dim + e0;
+            for (int c = 0; c < chunks; ++c) acc[c] += p->second * (xe[c] - simd::load(xo + 16 * c, n));
+          }
+          for (int c = 0; c < chunks; ++c)
+            std::memcpy(gr + e0 + 16 * c, &acc[c], static_cast<std::size_t>(n) * sizeof(float));
+        };
+        index_t e0 = 0;
+        for (; e0 + 64 <= dim; e0 += 64) columns(e0, std::integral_constant<int, 4>{}, 16);
+        for (; e0 < dim; e0 += 16) columns(e0, std::integral_constant<int, 1>{}, std::min<index_t>(16, dim - e0));
+        continue;
+      }
+#endif
+      auto gm = gx.matrix();
+      const auto xm = x.matrix();
+      for (auto* p = lo; p != hi; ++p) gm.row(row) += p->second * (xm.row(row) - xm.row(p->first));
+    }
+  }
+
+  /// out[t] = ||x_{i_t} - x_{j_t}||; for float 16 pairs at a time through the
+  /// matrix kernel, so d(a, b) here equals matrix(x)(a, b) bitwise.
+  template <class T>
+  static void forward_pairs(const Tensor<T>& x, const std::vector<index_t>& i, const std::vector<index_t>& j,
+                            Tensor<T>& out) {
+#if MSSPLACE_VECTOR_EXT
+    if constexpr (std::is_same_v<T, float>) {
+      const index_t k = out.numel(), d = x.dim(1);
+      const float* xp = x.data();
+      for (index_t t0 = 0; t0 < k; t0 += 16) {
+        const float* a[16];
+        const float* b[16];
+        for (index_t p = 0; p < 16; ++p) {
+          const auto t = static_cast<std::size_t>(std::min(t0 + p, k - 1));  // past k: repeat, dropped
+          a[p] = xp + i[t] * d;
+          b[p] = xp + j[t] * d;
+        }
+        float s[16];
+        detail::squared_distances_16(a, b, d, s);
+        for (index_t p = 0; p < 16 && t0 + p < k; ++p) out[t0 + p] = std::sqrt(s[p]);
+      }
+      return;
+    }
+#endif
+    const auto m = x.matrix();
+    for (std::size_t t = 0; t < i.size(); ++t) out[static_cast<index_t>(t)] = (m.row(i[t]) - m.row(j[t])).norm();
   }
 };
 

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <utility>
 #include <vector>
 
 #include "mssplace/loss/distance.hpp"
@@ -64,26 +65,25 @@ struct TripletMarginLoss {
     j_all.insert(j_all.end(), t.negatives.begin(), t.negatives.end());
     i_all.insert(i_all.end(), t.positives.begin(), t.positives.end());
     j_all.insert(j_all.end(), t.negatives.begin(), t.negatives.end());
-    Var<T> d = distance.pairs(emb, i_all, j_all);  // [3k]: ap | an | pn
+    Var<T> d = distance.pairs(emb, std::move(i_all), std::move(j_all));  // [3k]: ap | an | pn
 
     // The reduction is one small op. Forward as documented above.
     // Backward: for an active triplet (l_t > 0), dl/dd_ap = 1/m, and dl/dd_an,
     // dl/dd_pn = -1/m to the smaller one (each -1/(2m) at a tie, swap only),
     // m = number of active triplets; inactive triplets get 0.
     const Tensor<T>& dv = d.value();
-    std::vector<signed char> which(k);  // 0: an, 1: pn, 2: tie
+    std::vector<signed char> which(k, -1);  // -1: inactive (l_t <= 0), 0: an, 1: pn, 2: tie
     double total = 0, sum_ap = 0, sum_neg = 0;
     index_t active = 0;
     bool finite = true;  // a NaN/Inf distance makes the loss NaN (never a silent 0)
-    std::vector<unsigned char> is_active(k, 0);
     for (std::size_t q = 0; q < k; ++q) {
       const T ap = dv[static_cast<index_t>(q)], an = dv[static_cast<index_t>(k + q)],
               pn = dv[static_cast<index_t>(2 * k + q)];
       T neg = an;
-      which[q] = 0;
+      signed char w = 0;
       if (opt.swap) {
-        if (pn < an) neg = pn, which[q] = 1;
-        else if (pn == an) which[q] = 2;
+        if (pn < an) neg = pn, w = 1;
+        else if (pn == an) w = 2;
       }
       const double l = double(ap) - double(neg) + opt.margin;
       finite = finite && std::isfinite(l);
@@ -92,7 +92,7 @@ struct TripletMarginLoss {
       if (l > 0) {
         total += l;
         ++active;
-        is_active[q] = 1;
+        which[q] = w;
       }
     }
     r.stats.num_non_zero = active;
@@ -102,12 +102,12 @@ struct TripletMarginLoss {
     const double value = !finite ? std::numeric_limits<double>::quiet_NaN() : active ? total / double(active) : 0.0;
     r.stats.loss = value;
     r.loss = ctx.record("triplet_margin", Tensor<T>::full(Shape{}, T(value)), {d},
-                        [d, which, is_active, active, k](Context<T>& c, const Tensor<T>& g) {
+                        [d, which = std::move(which), active, k](Context<T>& c, const Tensor<T>& g) {
                           auto* gd = c.grad_sink(d);
                           if (!gd || active == 0) return;
                           const T s = g[0] / T(active);
                           for (std::size_t q = 0; q < k; ++q) {
-                            if (!is_active[q]) continue;
+                            if (which[q] < 0) continue;
                             (*gd)[static_cast<index_t>(q)] += s;
                             if (which[q] == 0) (*gd)[static_cast<index_t>(k + q)] -= s;
                             else if (which[q] == 1) (*gd)[static_cast<index_t>(2 * k + q)] -= s;

@@ -5,11 +5,17 @@
 // of OpenBLAS) it calls cblas_?gemm; otherwise Eigen's GEMM on Map views.
 // Both share the one OpenMP pool: called outside a parallel region they use
 // all its threads, called inside one (a kernel parallel over batch items)
-// they run single-threaded in the calling thread.
+// they run single-threaded in the calling thread. There, for float on an
+// AVX-512 build, our own kernel (ops/gemm_avx512.hpp) runs instead where
+// OpenBLAS has only its AVX2 kernels loaded (1.6-2x faster on the Winograd
+// conv's products) or where there is no OpenBLAS; gemm_kernel() picks by hand.
 #include <Eigen/Core>
+#include <cstring>
 #include <type_traits>
 
+#include "mssplace/core/parallel.hpp"
 #include "mssplace/core/shape.hpp"
+#include "mssplace/ops/gemm_avx512.hpp"
 
 #ifdef MSSPLACE_HAS_BLAS
 #include <cblas.h>
@@ -23,6 +29,34 @@ inline const char* gemm_backend() {
   return "openblas";
 #else
   return "eigen";
+#endif
+}
+
+/// Which kernel single-threaded float GEMMs use: automatic (see above), always
+/// the library's (OpenBLAS / Eigen), or always our AVX-512 one (where compiled).
+enum class GemmKernel { automatic, library, avx512 };
+inline GemmKernel& gemm_kernel() {
+  static GemmKernel k = GemmKernel::automatic;
+  return k;
+}
+
+/// True where single-threaded float GEMMs go to avx512::sgemm.
+inline bool use_avx512_sgemm() {
+#if defined(__AVX512F__)
+  if (gemm_kernel() != GemmKernel::automatic) return gemm_kernel() == GemmKernel::avx512;
+#ifdef MSSPLACE_HAS_BLAS
+  // OpenBLAS's AVX-512 kernel sets are as fast; every other set it may load is not
+  static const bool weaker = [] {
+    const char* c = openblas_get_corename();
+    return !c || (std::strcmp(c, "SkylakeX") != 0 && std::strcmp(c, "Cooperlake") != 0 &&
+                  std::strcmp(c, "SapphireRapids") != 0);
+  }();
+  return weaker;
+#else
+  return true;
+#endif
+#else
+  return false;
 #endif
 }
 
@@ -56,6 +90,14 @@ template <class T>
 void gemm(bool ta, bool tb, index_t M, index_t N, index_t K, T alpha, const T* A, index_t lda, const T* B,
           index_t ldb, T beta, T* C, index_t ldc) {
   if (M == 0 || N == 0) return;
+#if defined(__AVX512F__)
+  if constexpr (std::is_same_v<T, float>) {
+    if ((in_parallel() || num_threads() == 1) && use_avx512_sgemm()) {
+      avx512::sgemm(ta, tb, M, N, K, alpha, A, lda, B, ldb, beta, C, ldc);
+      return;
+    }
+  }
+#endif
 #ifdef MSSPLACE_HAS_BLAS
   if constexpr (std::is_same_v<T, float> || std::is_same_v<T, double>) {
     if (K > 0) {

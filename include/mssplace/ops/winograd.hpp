@@ -186,7 +186,7 @@ void weight_transform_adjoint(const T* dU, index_t O, index_t C, T* dw) {
 }
 
 /// V[xi][c][t] = (B^T d_t[c] B)[xi] for the tiles of rows [r0, r1), channels [c0, c1);
-/// Tb = tiles per block (row stride of V's matrices, C * Tb per xi).
+/// Tb = row stride of V's matrices (block_ld: at least the block's tiles + kLanes; C * Tb per xi).
 template <int m, class T>
 void input_transform(const T* x, const Geom& g, index_t r0, index_t r1, index_t c0, index_t c1, T* V, index_t Tb) {
   constexpr int a = m + 2;
@@ -370,43 +370,47 @@ inline index_t block_rows(const Geom& g) {
 /// lanes may run up to kLanes - 1 tiles past a block's last tile (see lanes).
 inline index_t block_ld(index_t Tb) { return round_lanes(Tb) + kLanes; }
 
-template <int m, class T>
-void forward_m(const T* x, const T* U, const T* bias, const Geom& g, index_t n0, index_t n1, T* y) {
-  const index_t rb = block_rows(g), Tb = block_ld(rb * g.tx()), A2 = g.a2();
+/// Runs f(r0, r1, T1, V, M, ld) over the tile blocks of images [n0, n1): rows [r0, r1)
+/// holding T1 tiles, with block buffers V (alpha^2 x C x ld) and M (alpha^2 x O x ld).
+template <class T, class F>
+void for_tile_blocks(const Geom& g, index_t n0, index_t n1, F&& f) {
+  const index_t rb = block_rows(g), ld = block_ld(rb * g.tx());
   // Tensor storage comes from the caching pool: no page faults on every call.
-  Tensor<T> Vt = Tensor<T>::empty(Shape{A2 * g.C * Tb}), Mt = Tensor<T>::empty(Shape{A2 * g.O * Tb});
-  T *V = Vt.data(), *M = Mt.data();
+  Tensor<T> V = Tensor<T>::empty(Shape{g.a2() * g.C * ld}), M = Tensor<T>::empty(Shape{g.a2() * g.O * ld});
   for (index_t r0 = n0 * g.ty(); r0 < n1 * g.ty(); r0 += rb) {
-    const index_t r1 = std::min(n1 * g.ty(), r0 + rb), T1 = (r1 - r0) * g.tx();
-    input_transform<m>(x, g, r0, r1, 0, g.C, V, Tb);
-    for (index_t xi = 0; xi < A2; ++xi)
-      gemm<T>(false, false, g.O, T1, g.C, T(1), U + xi * g.O * g.C, g.C, V + xi * g.C * Tb, Tb, T(0),
-              M + xi * g.O * Tb, Tb);
-    output_transform<m>(M, g, r0, r1, 0, g.O, bias, false, y, Tb);
+    const index_t r1 = std::min(n1 * g.ty(), r0 + rb);
+    f(r0, r1, (r1 - r0) * g.tx(), V.data(), M.data(), ld);
   }
 }
 
 template <int m, class T>
+void forward_m(const T* x, const T* U, const T* bias, const Geom& g, index_t n0, index_t n1, T* y) {
+  for_tile_blocks<T>(g, n0, n1, [&](index_t r0, index_t r1, index_t T1, T* V, T* M, index_t ld) {
+    input_transform<m>(x, g, r0, r1, 0, g.C, V, ld);
+    for (index_t xi = 0; xi < g.a2(); ++xi)
+      gemm<T>(false, false, g.O, T1, g.C, T(1), U + xi * g.O * g.C, g.C, V + xi * g.C * ld, ld, T(0),
+              M + xi * g.O * ld, ld);
+    output_transform<m>(M, g, r0, r1, 0, g.O, bias, false, y, ld);
+  });
+}
+
+template <int m, class T>
 void backward_m(const T* x, const T* dy, const T* U, const Geom& g, index_t n0, index_t n1, T* dU, T* dx) {
-  const index_t rb = block_rows(g), Tb = block_ld(rb * g.tx()), A2 = g.a2();
-  Tensor<T> Vt = Tensor<T>::empty(Shape{A2 * g.C * Tb}), Mt = Tensor<T>::empty(Shape{A2 * g.O * Tb});
-  T *V = Vt.data(), *M = Mt.data();
-  for (index_t r0 = n0 * g.ty(); r0 < n1 * g.ty(); r0 += rb) {
-    const index_t r1 = std::min(n1 * g.ty(), r0 + rb), T1 = (r1 - r0) * g.tx();
-    grad_transform<m>(dy, g, r0, r1, 0, g.O, M, Tb);
+  for_tile_blocks<T>(g, n0, n1, [&](index_t r0, index_t r1, index_t T1, T* V, T* M, index_t ld) {
+    grad_transform<m>(dy, g, r0, r1, 0, g.O, M, ld);
     if (dU) {
-      input_transform<m>(x, g, r0, r1, 0, g.C, V, Tb);
-      for (index_t xi = 0; xi < A2; ++xi)
-        gemm<T>(false, true, g.O, g.C, T1, T(1), M + xi * g.O * Tb, Tb, V + xi * g.C * Tb, Tb, T(1),
+      input_transform<m>(x, g, r0, r1, 0, g.C, V, ld);
+      for (index_t xi = 0; xi < g.a2(); ++xi)
+        gemm<T>(false, true, g.O, g.C, T1, T(1), M + xi * g.O * ld, ld, V + xi * g.C * ld, ld, T(1),
                 dU + xi * g.O * g.C, g.C);
     }
     if (dx) {
-      for (index_t xi = 0; xi < A2; ++xi)
-        gemm<T>(true, false, g.C, T1, g.O, T(1), U + xi * g.O * g.C, g.C, M + xi * g.O * Tb, Tb, T(0),
-                V + xi * g.C * Tb, Tb);
-      input_transform_adjoint<m>(V, g, r0, r1, 0, g.C, dx, Tb);
+      for (index_t xi = 0; xi < g.a2(); ++xi)
+        gemm<T>(true, false, g.C, T1, g.O, T(1), U + xi * g.O * g.C, g.C, M + xi * g.O * ld, ld, T(0),
+                V + xi * g.C * ld, ld);
+      input_transform_adjoint<m>(V, g, r0, r1, 0, g.C, dx, ld);
     }
-  }
+  });
 }
 
 /// U = weight_transform(w) for tile g.m, shape [alpha^2, O, C].

@@ -71,8 +71,6 @@ struct UnimodalConfig {
   bool progress = true;
   int validate_every = 1;                          ///< validation AR@1 every k epochs (and after the last)
   std::string resume;                              ///< checkpoint prefix (OUT/last) to continue from
-  std::string init_from;                           ///< weights of this same branch to start from (the demo starts
-                                                   ///< I(A) from I(F): the cameras share one trunk, so they fit)
 };
 
 struct UnimodalResult {
@@ -242,11 +240,6 @@ inline UnimodalResult train_unimodal(const UnimodalConfig& c) {
   const auto val_ds = data::open_oxford(c.root, dataset_options(c, c.val_subset), 0);
   Rng init(c.seed);
   UnimodalModel model(c.modality, c.cameras, c.voxel, init);
-  if (!c.init_from.empty()) {
-    MSSPLACE_CHECK(c.modality != Modality::text, ValueError, "train: init_from is for the learned trunks, not text (",
-                   c.init_from, ")");
-    io::load_state_dict(model, c.init_from);
-  }
   if (c.modality == Modality::image && !c.init_weights.empty())
     fail<ValueError>("train: --init-weights for the image trunk: convert the checkpoint first (tools/convert_checkpoint.py) and pass it through ImageBranch options");
   if (c.modality == Modality::text && !c.resume.empty()) {

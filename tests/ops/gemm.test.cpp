@@ -1,0 +1,119 @@
+#include <doctest/doctest.h>
+
+#include <mssplace/ops/blas_kernels.hpp>
+#include <mssplace/ops/gemm.hpp>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "support/testing.hpp"
+
+using namespace mssplace;
+using ops::detail::GemmKernel;
+
+namespace {
+struct Case {
+  bool ta, tb;
+  index_t M, N, K;
+};
+// Register-tile edges (12 rows, 32 columns), 16-wide transpose edges, K-blocks
+// of 384 (K = 900 has three), A blocks of 240 rows (M = 500, 600), all four
+// transposes, and the Winograd conv's shapes.
+const std::vector<Case> cases{
+    {false, false, 64, 256, 64}, {false, true, 64, 64, 256}, {true, false, 64, 256, 64},  {false, false, 37, 53, 401},
+    {true, true, 29, 70, 33},    {false, true, 13, 17, 900}, {true, false, 5, 3, 2},      {false, false, 1, 1, 1},
+    {true, true, 12, 32, 16},    {false, true, 25, 47, 17},  {true, false, 256, 33, 129}, {false, false, 500, 40, 70},
+    {true, true, 600, 33, 20}};
+
+struct Operands {
+  index_t lda, ldb, ldc;
+  std::vector<float> A, B, C;
+};
+// Leading dimensions wider than the rows, so that reads past a row and writes
+// past C's N columns would show.
+Operands operands(const Case& c, std::uint64_t seed) {
+  Operands o;
+  o.lda = c.ta ? c.M + 3 : c.K + 5;
+  o.ldb = c.tb ? c.K + 2 : c.N + 7;
+  o.ldc = c.N + 1;
+  auto fill = [&](std::vector<float>& v, index_t n, std::uint64_t s) {
+    const auto t = testing::random_tensor_f({n}, s);
+    v.assign(t.data(), t.data() + n);
+  };
+  fill(o.A, (c.ta ? c.K : c.M) * o.lda, seed);
+  fill(o.B, (c.tb ? c.N : c.K) * o.ldb, seed + 1);
+  fill(o.C, c.M * o.ldc, seed + 2);
+  return o;
+}
+
+// alpha op(A) op(B) + beta C in double; returns max |got - want| / (1 + |want|).
+double check(const Case& c, const Operands& o, const std::vector<float>& got, float alpha, float beta) {
+  double worst = 0;
+  for (index_t i = 0; i < c.M; ++i) {
+    for (index_t j = 0; j < c.N; ++j) {
+      double acc = 0;
+      for (index_t k = 0; k < c.K; ++k)
+        acc += double(c.ta ? o.A[k * o.lda + i] : o.A[i * o.lda + k]) *
+               double(c.tb ? o.B[j * o.ldb + k] : o.B[k * o.ldb + j]);
+      const double want = alpha * acc + (beta == 0.0f ? 0.0 : beta * double(o.C[i * o.ldc + j]));
+      worst = std::max(worst, std::abs(double(got[i * o.ldc + j]) - want) / (1 + std::abs(want)));
+    }
+    CHECK(got[i * o.ldc + c.N] == o.C[i * o.ldc + c.N]);  // the padding column is untouched
+  }
+  return worst;
+}
+}  // namespace
+
+TEST_SUITE("ops") {
+  TEST_CASE("AVX-512 SGEMM equals a double reference (transposes, edges, K-blocks, beta 0 / 1 / other)") {
+#if defined(__AVX512F__)
+    std::uint64_t seed = 10;
+    for (const Case& c : cases) {
+      const Operands o = operands(c, seed += 3);
+      for (float beta : {0.0f, 1.0f, -0.5f}) {
+        CAPTURE(c.ta);
+        CAPTURE(c.tb);
+        CAPTURE(c.M);
+        CAPTURE(c.N);
+        CAPTURE(c.K);
+        CAPTURE(beta);
+        std::vector<float> C = o.C;
+        if (beta == 0.0f)  // beta = 0 must not read C: NaNs there stay out of the result
+          for (index_t i = 0; i < c.M; ++i)
+            for (index_t j = 0; j < c.N; ++j) C[i * o.ldc + j] = std::numeric_limits<float>::quiet_NaN();
+        ops::detail::avx512::sgemm(c.ta, c.tb, c.M, c.N, c.K, 0.75f, o.A.data(), o.lda, o.B.data(), o.ldb, beta,
+                                   C.data(), o.ldc);
+        // float sums of up to 900 products of values in [-1, 1]
+        CHECK(check(c, o, C, 0.75f, beta) < 2e-6 * double(c.K) + 1e-6);
+      }
+    }
+#else
+    MESSAGE("skipped: built without AVX-512 (configure with -march=native on an AVX-512 CPU)");
+#endif
+  }
+
+  TEST_CASE("gemm dispatch: the library kernel and the AVX-512 kernel agree inside a parallel region") {
+    struct Restore {
+      ~Restore() { ops::detail::gemm_kernel() = GemmKernel::automatic; }
+    } restore;
+    MESSAGE("OpenBLAS kernels: ", std::string(ops::blas_kernels()), "; AVX-512 SGEMM on automatic: ",
+            ops::detail::use_avx512_sgemm());
+    const Case c{false, true, 40, 70, 300};
+    const Operands o = operands(c, 99);
+    auto run = [&](GemmKernel k) {
+      ops::detail::gemm_kernel() = k;
+      std::vector<float> C = o.C;
+      // rows split over the threads, so each call runs inside a parallel region as
+      // the Winograd conv's do (or on one thread: the dispatch takes both)
+      parallel_chunks(c.M, [&](int, std::int64_t lo, std::int64_t hi) {
+        ops::detail::gemm<float>(c.ta, c.tb, hi - lo, c.N, c.K, 1.0f, o.A.data() + lo * o.lda, o.lda, o.B.data(),
+                                 o.ldb, 1.0f, C.data() + lo * o.ldc, o.ldc);
+      });
+      return C;
+    };
+    const auto lib = run(GemmKernel::library);
+    CHECK(check(c, o, lib, 1.0f, 1.0f) < 1e-4);
+    CHECK(check(c, o, run(GemmKernel::avx512), 1.0f, 1.0f) < 1e-4);
+    CHECK(check(c, o, run(GemmKernel::automatic), 1.0f, 1.0f) < 1e-4);
+  }
+}
