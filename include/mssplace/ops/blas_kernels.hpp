@@ -35,13 +35,23 @@ inline const char* blas_kernels() {
 #endif
 }
 
+/// True where the kernel set OpenBLAS loaded uses AVX-512 (false without OpenBLAS).
+/// The one place that knows the names: ops/gemm.hpp asks it too.
+inline bool blas_has_avx512_kernels() {
+#ifdef MSSPLACE_HAS_BLAS
+  const char* c = openblas_get_corename();
+  return c && (std::strcmp(c, "SkylakeX") == 0 || std::strcmp(c, "Cooperlake") == 0 ||
+               std::strcmp(c, "SapphireRapids") == 0);
+#else
+  return false;
+#endif
+}
+
 /// True where OpenBLAS runs AVX2 kernels on a CPU with the AVX-512 subsets its
 /// SkylakeX kernels need, and the user has not chosen a kernel set.
 inline bool avx512_blas_would_help() {
 #ifdef MSSPLACE_BLAS_REEXEC
-  if (std::getenv("OPENBLAS_CORETYPE")) return false;
-  const char* core = openblas_get_corename();
-  if (!core || (std::strcmp(core, "Haswell") != 0 && std::strcmp(core, "Zen") != 0)) return false;
+  if (std::getenv("OPENBLAS_CORETYPE") || blas_has_avx512_kernels()) return false;
   __builtin_cpu_init();
   return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
          __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("avx512vl");

@@ -10,11 +10,11 @@
 // OpenBLAS has only its AVX2 kernels loaded (1.6-2x faster on the Winograd
 // conv's products) or where there is no OpenBLAS; gemm_kernel() picks by hand.
 #include <Eigen/Core>
-#include <cstring>
 #include <type_traits>
 
 #include "mssplace/core/parallel.hpp"
 #include "mssplace/core/shape.hpp"
+#include "mssplace/ops/blas_kernels.hpp"
 #include "mssplace/ops/gemm_avx512.hpp"
 
 #ifdef MSSPLACE_HAS_BLAS
@@ -44,17 +44,9 @@ inline GemmKernel& gemm_kernel() {
 inline bool use_avx512_sgemm() {
 #if defined(__AVX512F__)
   if (gemm_kernel() != GemmKernel::automatic) return gemm_kernel() == GemmKernel::avx512;
-#ifdef MSSPLACE_HAS_BLAS
   // OpenBLAS's AVX-512 kernel sets are as fast; every other set it may load is not
-  static const bool weaker = [] {
-    const char* c = openblas_get_corename();
-    return !c || (std::strcmp(c, "SkylakeX") != 0 && std::strcmp(c, "Cooperlake") != 0 &&
-                  std::strcmp(c, "SapphireRapids") != 0);
-  }();
+  static const bool weaker = !blas_has_avx512_kernels();
   return weaker;
-#else
-  return true;
-#endif
 #else
   return false;
 #endif
