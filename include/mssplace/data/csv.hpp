@@ -163,6 +163,7 @@ inline std::string format_csv(const std::vector<std::string>& header, const std:
       if (i) out += ',';
       out += csv_field(rec[i]);
     }
+    if (rec.size() == 1 && rec[0].empty()) out += "\"\"";  // a lone empty field is not a blank line
     out += '\n';
   };
   line(header);

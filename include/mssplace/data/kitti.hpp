@@ -44,8 +44,8 @@ inline Pose pose_from12(const std::vector<double>& v, std::size_t off = 0) {
     for (int c = 0; c < 4; ++c) p(r, c) = v[off + static_cast<std::size_t>(r * 4 + c)];
   return p;
 }
-inline std::vector<std::string> lines_of(const std::string& path) {
-  std::istringstream is(io::read_file(path));
+inline std::vector<std::string> lines_of_text(const std::string& text) {
+  std::istringstream is(text);
   std::vector<std::string> out;
   std::string l;
   while (std::getline(is, l)) out.push_back(l);
@@ -58,10 +58,10 @@ inline Tensor<float> read_kitti_scan(const std::string& path, CloudReadOptions o
   return read_cloud(path, CloudFormat::f32_xyzr, o);
 }
 
-/// poses.txt: one 3x4 row-major [R|t] per line (blank lines ignored).
-inline std::vector<Pose> read_kitti_poses(const std::string& path) {
+/// poses.txt text: one 3x4 row-major [R|t] per line (blank lines ignored); `path` names it in messages.
+inline std::vector<Pose> parse_kitti_poses(const std::string& text, const std::string& path) {
   std::vector<Pose> out;
-  const auto lines = detail::lines_of(path);
+  const auto lines = detail::lines_of_text(text);
   for (std::size_t i = 0; i < lines.size(); ++i) {
     auto v = detail::parse_numbers(lines[i], path, i + 1);
     if (v.empty()) continue;
@@ -72,10 +72,14 @@ inline std::vector<Pose> read_kitti_poses(const std::string& path) {
   return out;
 }
 
-/// calib.txt: "NAME: 12 numbers" per line -> 4x4 matrices (P0..P3, Tr).
-inline std::map<std::string, Pose> read_kitti_calib(const std::string& path) {
+inline std::vector<Pose> read_kitti_poses(const std::string& path) {
+  return parse_kitti_poses(io::read_file(path), path);
+}
+
+/// calib.txt text: "NAME: 12 numbers" per line -> 4x4 matrices (P0..P3, Tr).
+inline std::map<std::string, Pose> parse_kitti_calib(const std::string& text, const std::string& path) {
   std::map<std::string, Pose> out;
-  const auto lines = detail::lines_of(path);
+  const auto lines = detail::lines_of_text(text);
   for (std::size_t i = 0; i < lines.size(); ++i) {
     const auto colon = lines[i].find(':');
     if (colon == std::string::npos) {
@@ -93,24 +97,44 @@ inline std::map<std::string, Pose> read_kitti_calib(const std::string& path) {
   return out;
 }
 
-inline std::vector<double> read_kitti_times(const std::string& path) {
+inline std::map<std::string, Pose> read_kitti_calib(const std::string& path) {
+  return parse_kitti_calib(io::read_file(path), path);
+}
+
+/// times.txt text: one time in seconds per line, strictly increasing (a repeated
+/// or decreasing time is an error naming the line: two scans cannot share one).
+inline std::vector<double> parse_kitti_times(const std::string& text, const std::string& path) {
   std::vector<double> out;
-  const auto lines = detail::lines_of(path);
+  const auto lines = detail::lines_of_text(text);
   for (std::size_t i = 0; i < lines.size(); ++i) {
     auto v = detail::parse_numbers(lines[i], path, i + 1);
     if (v.empty()) continue;
     MSSPLACE_CHECK(v.size() == 1, IoError, path, ": line ", i + 1, " has ", v.size(), " numbers, expected 1");
+    MSSPLACE_CHECK(out.empty() || v[0] > out.back(), IoError, path, ": line ", i + 1, ": time ", v[0],
+                   " is not after the previous one (", out.back(), "); duplicated or unordered timestamps");
     out.push_back(v[0]);
   }
   return out;
 }
+inline std::vector<double> read_kitti_times(const std::string& path) {
+  return parse_kitti_times(io::read_file(path), path);
+}
 
-/// Camera-0 poses -> LiDAR poses: Tr^-1 * P * Tr.
-inline std::vector<Pose> kitti_lidar_poses(const std::vector<Pose>& cam_poses, const Pose& tr) {
-  const Pose tr_inv = tr.inverse();
+/// Camera-0 poses -> LiDAR poses: Tr^-1 * P * Tr. A singular Tr, or values so
+/// large that a product overflows, is an IoError naming `what` (never NaN poses).
+inline std::vector<Pose> kitti_lidar_poses(const std::vector<Pose>& cam_poses, const Pose& tr,
+                                           const std::string& what = "calib.txt") {
+  const Eigen::FullPivLU<Pose> lu(tr);
+  MSSPLACE_CHECK(tr.allFinite() && lu.isInvertible(), IoError, what, ": 'Tr' (velodyne -> camera) is not invertible");
+  const Pose tr_inv = lu.inverse();
+  MSSPLACE_CHECK(tr_inv.allFinite(), IoError, what, ": 'Tr' (velodyne -> camera) is not invertible");
   std::vector<Pose> out;
   out.reserve(cam_poses.size());
-  for (const auto& p : cam_poses) out.push_back(tr_inv * p * tr);
+  for (const auto& p : cam_poses) {
+    out.push_back(tr_inv * p * tr);
+    MSSPLACE_CHECK(out.back().allFinite(), IoError, what, ": LiDAR pose ", out.size() - 1,
+                   " overflows (non-finite) through 'Tr'; the pose or calibration values are out of range");
+  }
   return out;
 }
 
@@ -131,7 +155,7 @@ class KittiSequence {
       if (!fs::exists(pp)) pp = (fs::path(dir_).parent_path().parent_path() / "poses" / (fs::path(dir_).filename().string() + ".txt")).string();
     }
     const auto calib = read_kitti_calib(dir_ + "/calib.txt");
-    poses_ = kitti_lidar_poses(read_kitti_poses(pp), calib.at("Tr"));
+    poses_ = kitti_lidar_poses(read_kitti_poses(pp), calib.at("Tr"), dir_ + "/calib.txt with " + pp);
     if (fs::exists(dir_ + "/times.txt")) {
       times_ = read_kitti_times(dir_ + "/times.txt");
       MSSPLACE_CHECK(times_.size() == poses_.size(), IoError, dir_, "/times.txt: ", times_.size(), " times but ",

@@ -75,6 +75,7 @@ inline CsvTable parse_csv(std::string_view text, const std::string& name = "<mem
   while (i < n) {
     fields.clear();
     const std::size_t start_line = line;
+    const bool blank = text[i] == '\n' || text[i] == '\r';  // a quoted "" is an empty field, not a blank line
     // One record.
     while (true) {
       field.clear();
@@ -111,7 +112,7 @@ inline CsvTable parse_csv(std::string_view text, const std::string& name = "<mem
       }
       break;
     }
-    if (fields.size() == 1 && fields[0].empty()) continue;  // blank line
+    if (blank) continue;
     if (!have_header) {
       t.header = fields;
       have_header = true;
@@ -146,6 +147,7 @@ inline std::string format_csv(const std::vector<std::string>& header, const std:
       if (i) out += ',';
       out += csv_field(f[i]);
     }
+    if (f.size() == 1 && f[0].empty()) out += "\"\"";  // a lone empty field is not a blank line
     out += '\n';
   };
   line(header);

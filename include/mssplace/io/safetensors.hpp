@@ -19,6 +19,9 @@
 
 namespace mssplace::io {
 
+/// Largest JSON header accepted (the limit of huggingface/safetensors itself, 100 MB).
+inline constexpr std::uint64_t max_safetensors_header = 100'000'000;
+
 enum class DType { F32, F64, I32, I64, U8, BOOL };
 
 inline const char* dtype_name(DType d) {
@@ -170,6 +173,8 @@ class SafeTensors {
     for (int i = 0; i < 8; ++i) n |= std::uint64_t(static_cast<unsigned char>(file[static_cast<std::size_t>(i)])) << (8 * i);
     MSSPLACE_CHECK(n <= file.size() - 8, IoError, name, ": header length ", n, " runs beyond the end of the file (",
                    file.size(), " bytes)");
+    MSSPLACE_CHECK(n <= max_safetensors_header, IoError, name, ": header length ", n, " is above the ",
+                   max_safetensors_header, "-byte limit");
     nlohmann::json h;
     try {
       h = nlohmann::json::parse(file.begin() + 8, file.begin() + 8 + static_cast<std::ptrdiff_t>(n));

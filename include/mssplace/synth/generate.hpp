@@ -45,26 +45,11 @@ struct SynthStats {
 };
 
 namespace detail {
-/// Write to a temporary then rename (a reader never sees a torn file). No fsync
-/// per file: a dataset is thousands of files and one fsync costs milliseconds
-/// here, so generate_dataset syncs the file system once at the end instead.
+/// Atomic write without a per-file fsync: a dataset is thousands of files and
+/// one fsync costs milliseconds here, so generate_dataset syncs the file system
+/// once at the end instead.
 inline void write_file_nosync(const std::string& path, const std::string& bytes) {
-  const std::string tmp = path + ".tmp";
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  MSSPLACE_CHECK(fd >= 0, IoError, path, ": cannot create: ", std::strerror(errno));
-  std::size_t done = 0;
-  while (done < bytes.size()) {
-    const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
-    if (n < 0 && errno == EINTR) continue;
-    if (n < 0) {
-      const int e = errno;
-      ::close(fd);
-      fail<IoError>(path, ": write failed: ", std::strerror(e));
-    }
-    done += static_cast<std::size_t>(n);
-  }
-  MSSPLACE_CHECK(::close(fd) == 0, IoError, path, ": close failed: ", std::strerror(errno));
-  MSSPLACE_CHECK(std::rename(tmp.c_str(), path.c_str()) == 0, IoError, path, ": rename failed: ", std::strerror(errno));
+  io::write_file_atomic(path, bytes, {.fsync = false});
 }
 
 struct Keyframe {
