@@ -70,6 +70,13 @@ if(PROJECT_IS_TOP_LEVEL)
   target_compile_options(mssplace_warnings INTERFACE -Wall -Wextra -Werror
     -Wno-maybe-uninitialized -Wno-uninitialized -Wno-missing-field-initializers)  # GCC 12 false positives inside avx512fintrin.h (Eigen, -march=native)
   # Eigen's own headers are system headers, so -Werror only sees our code.
+  # Sanitizer build (.ci/run, docs/reliability.md): a separate build folder, e.g.
+  #   cmake -S . -B build-asan -DMSSPLACE_SANITIZE=ON -DMSSPLACE_TEST_OPT=-O1 -DMSSPLACE_TEST_DIRS="ops;..."
+  option(MSSPLACE_SANITIZE "Build our tests/apps with -fsanitize=address,undefined -fno-sanitize-recover=all" OFF)
+  if(MSSPLACE_SANITIZE)
+    add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+    add_link_options(-fsanitize=address,undefined -fno-sanitize-recover=all)
+  endif()
   add_library(mssplace_native INTERFACE)
   option(MSSPLACE_NATIVE "Compile our tests/benchmarks/apps with -march=native" ON)
   if(MSSPLACE_NATIVE)

@@ -14,7 +14,11 @@ target_compile_definitions(mssplace_test_support INTERFACE
   MSSPLACE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   MSSPLACE_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden"
   MSSPLACE_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
-target_compile_options(mssplace_test_support INTERFACE -O2)
+set(MSSPLACE_TEST_OPT "-O2" CACHE STRING "Optimisation flag of the tests (the sanitizer build uses -O1)")
+target_compile_options(mssplace_test_support INTERFACE ${MSSPLACE_TEST_OPT})
+# A subset of test folders (;-list, e.g. the sanitizer build's); empty = every folder
+# plus the header, ODR, compile-fail and install checks.
+set(MSSPLACE_TEST_DIRS "" CACHE STRING "Only build the tests of these folders (empty = all)")
 
 file(GLOB _test_dirs LIST_DIRECTORIES true RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/*)
 foreach(dir IN LISTS _test_dirs)
@@ -25,6 +29,9 @@ foreach(dir IN LISTS _test_dirs)
   if(NOT _srcs OR (dir STREQUAL "apps" AND NOT TARGET mssplace_cli))  # tests/apps runs the built CLI
     continue()
   endif()
+  if(MSSPLACE_TEST_DIRS AND NOT dir IN_LIST MSSPLACE_TEST_DIRS)
+    continue()
+  endif()
   set(exe test_${dir})
   add_executable(${exe} ${_srcs} $<TARGET_OBJECTS:mssplace_test_main>)
   target_link_libraries(${exe} PRIVATE mssplace_test_support)
@@ -33,6 +40,15 @@ foreach(dir IN LISTS _test_dirs)
   doctest_discover_tests(${exe} TEST_PREFIX "${dir}/" WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
     ADD_LABELS 1 PROPERTIES FAIL_REGULAR_EXPRESSION "test cases: +0 ")
 endforeach()
+
+# Fuzz corpus replay (docs/reliability.md): every checked-in input of
+# tests/fuzz/corpus/<harness>/ through its harness, without libFuzzer.
+if(NOT MSSPLACE_TEST_DIRS OR "fuzz" IN_LIST MSSPLACE_TEST_DIRS)
+  add_subdirectory(fuzz)
+endif()
+if(MSSPLACE_TEST_DIRS)
+  return()
+endif()
 
 # Every public header compiles on its own (self-containment), and two TUs that
 # include everything link together (no non-inline definitions in headers).

@@ -47,4 +47,17 @@ TEST_SUITE("data") {
     o.expected_points = 4096;
     CHECK(err(encode_cloud_f64({0, 0, 0}), CloudFormat::f64_xyz, o).find("1 points, expected 4096") != std::string::npos);
   }
+
+  TEST_CASE("bad data: a cloud the range filter leaves empty, an empty file, NaN/Inf: errors naming the file") {
+    CloudReadOptions o;
+    o.max_point_distance = 10;
+    const std::string far = encode_cloud_f32({100, 0, 0, 0, 200, 0});
+    CHECK_THROWS_WITH_AS(decode_cloud(far, "far.bin", CloudFormat::f32_xyz, o),
+                         doctest::Contains("far.bin: none of its 2 points lies within max_point_distance 10"), IoError);
+    CHECK_THROWS_WITH_AS(decode_cloud("", "e.bin", CloudFormat::f32_xyz), doctest::Contains("e.bin: empty point-cloud file"),
+                         IoError);
+    const std::string inf = encode_cloud_f32({0, 0, 0, 1, 0, 0, 0, INFINITY});
+    CHECK_THROWS_WITH_AS(decode_cloud(inf, "i.bin", CloudFormat::f32_xyzr),
+                         doctest::Contains("i.bin: point 1 has a non-finite value (NaN/Inf) in field 3"), IoError);
+  }
 }

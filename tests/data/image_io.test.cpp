@@ -70,4 +70,39 @@ TEST_SUITE("data") {
     CHECK(error_of([&] { read_image((dir / "missing.png").string()); }).find("missing.png: cannot open") != std::string::npos);
     std::filesystem::remove_all(dir);
   }
+
+  TEST_CASE("bad data and limits: zero-size, oversized and corrupt images are rejected before decoding") {
+    // A PNG whose IHDR claims W x H (the rest of the file is one valid pixel row of the real image).
+    auto with_size = [](std::uint32_t w, std::uint32_t h) {
+      std::string png = encode_png(pattern(1, 1, 3));
+      for (int i = 0; i < 4; ++i) {
+        png[static_cast<std::size_t>(16 + i)] = static_cast<char>((w >> (24 - 8 * i)) & 0xff);
+        png[static_cast<std::size_t>(20 + i)] = static_cast<char>((h >> (24 - 8 * i)) & 0xff);
+      }
+      return png;
+    };
+    CHECK(error_of([&] { decode_image(with_size(0, 5), "zero.png"); }).find("zero.png: ") == 0);
+    CHECK(error_of([&] { decode_image(with_size(100000, 100000), "huge.png"); }).find("huge.png: ") == 0);
+    const std::string big = error_of([&] { decode_image(with_size(4000, 4000), "big.png"); });
+    CHECK(big.find("big.png: PNG claims 4000x4000x3 pixels but holds only") != std::string::npos);
+    CHECK(max_image_side == 32768);
+    // a PNG chunk longer than the file (stb would allocate the claimed length)
+    std::string chunk = encode_png(pattern(2, 2, 3));
+    chunk[33] = '\x7f';  // the first chunk after IHDR: length 0x7fxxxxxx
+    CHECK(error_of([&] { decode_image(chunk, "chunk.png"); }).find("chunk.png: corrupt PNG (chunk") != std::string::npos);
+    // JPEG: a Huffman table with more than 256 codes (stb 2.27 overflows its tables)
+    const std::string dht = std::string("\xFF\xD8\xFF\xC4\x00\x13\x00", 7) + std::string(16, '\x20') + "\xFF\xD9";
+    CHECK(error_of([&] { decode_image(dht, "dht.jpg"); }).find("dht.jpg: corrupt JPEG") != std::string::npos);
+    // every input that crashed stb under the fuzzer is rejected with an error naming the file
+    const std::string corpus = std::string(MSSPLACE_SOURCE_DIR) + "/tests/fuzz/corpus/fuzz_image";
+    int crashers = 0;
+    for (const auto& e : std::filesystem::directory_iterator(corpus)) {
+      const std::string name = e.path().filename().string();
+      if (name.rfind("crash-", 0) != 0 && name.rfind("oom-", 0) != 0) continue;
+      ++crashers;
+      const std::string b = io::read_file(e.path().string()).substr(1);  // byte 0 is the harness's selector
+      CHECK(error_of([&] { decode_image(b, name); }).find(name + ": ") == 0);
+    }
+    CHECK(crashers >= 4);
+  }
 }

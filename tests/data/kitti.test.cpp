@@ -100,4 +100,18 @@ TEST_SUITE("data") {
     CHECK(s.northing == doctest::Approx(lp[5](0, 3)));
     fs::remove_all(fs::path(dir).parent_path());
   }
+
+  TEST_CASE("bad data: duplicated or unordered times, a singular Tr, overflowing poses") {
+    CHECK_THROWS_WITH_AS(parse_kitti_times("0.0\n0.1\n0.1\n", "times.txt"),
+                         doctest::Contains("times.txt: line 3: time 0.1 is not after the previous one"), IoError);
+    CHECK_THROWS_WITH_AS(parse_kitti_times("0.5\n0.2\n", "times.txt"), doctest::Contains("duplicated or unordered"),
+                         IoError);
+    CHECK(parse_kitti_times("0\n\n1e-3\n", "t").size() == 2);
+    const auto singular = parse_kitti_calib("Tr: 0 0 0 0 0 1 0 0 0 0 1 0\n", "calib.txt");
+    CHECK_THROWS_WITH_AS(kitti_lidar_poses({Pose::Identity()}, singular.at("Tr"), "calib.txt"),
+                         doctest::Contains("calib.txt: 'Tr' (velodyne -> camera) is not invertible"), IoError);
+    const auto rot45 = parse_kitti_calib("Tr: 0.70710678 -0.70710678 0 0 0.70710678 0.70710678 0 0 0 0 1 0\n", "c");
+    const auto huge = parse_kitti_poses("1.7e308 1.7e308 0 0 1.7e308 1.7e308 0 0 0 0 1 0\n", "poses.txt");
+    CHECK_THROWS_WITH_AS(kitti_lidar_poses(huge, rot45.at("Tr"), "calib.txt"), doctest::Contains("overflows"), IoError);
+  }
 }

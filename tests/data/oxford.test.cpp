@@ -2,6 +2,7 @@
 
 #include <mssplace/io/npy.hpp>
 
+#include <cmath>
 #include <filesystem>
 #include <mssplace/data/nclt.hpp>
 #include <mssplace/data/oxford.hpp>
@@ -196,5 +197,41 @@ TEST_SUITE("data") {
       CHECK(t.number(r, lat) * 180 / M_PI == doctest::Approx(42.29).epsilon(0.01));
       CHECK(t.number(r, lon) * 180 / M_PI == doctest::Approx(-83.71).epsilon(0.01));
     }
+  }
+
+  TEST_CASE("bad data: duplicated rows and description timestamps, NaN/Inf text embeddings") {
+    TempDir d("oxford_dup");
+    write_oxford(d.path, "train");
+    PlaceDatasetOptions o;
+    o.cameras = camera_set("F", DatasetKind::oxford);
+    // a third row repeating row 0's cloud
+    const std::string csv = io::read_file(d.path + "/train.csv");
+    put(d.path + "/train.csv", csv + "2,run0,100,5735002.5,620000.25,200,200\n");
+    const std::string e = error_of([&] { open_oxford(d.path, o); });
+    CHECK(e.find("train.csv: duplicated sample " + d.path + "/run0/pointcloud_20m_10overlap/100.bin (also on line 2)") !=
+          std::string::npos);
+    CHECK(e.find("train.csv line 4") != std::string::npos);
+    o.on_bad = BadSamplePolicy::skip;
+    PlaceDataset ds = open_oxford(d.path, o);
+    CHECK(ds.size() == 2);
+    REQUIRE(ds.bad_samples().size() == 1);
+    CHECK(ds.bad_samples()[0].index == 2);
+    CHECK(format_bad_samples(ds.bad_samples()).find("row 2: ") == 0);
+    // a description file naming one timestamp twice
+    put(d.path + "/train.csv", csv);
+    put(d.path + "/run0/descriptions/stereo_centre.csv", "timestamp,description\n200,a\n200,b\n");
+    o.texts = true;
+    CHECK(error_of([&] { open_oxford(d.path, o); })
+              .find("run0/descriptions/stereo_centre.csv: line 3: timestamp 200 is duplicated (first on line 2)") !=
+          std::string::npos);
+    // a NaN / Inf embedding: the file and the position
+    o.texts = false;
+    o.text_embeddings = "tfidf_pca";
+    put(d.path + "/run1/tfidf_pca/stereo_centre/201.bin", encode_cloud_f32({1, NAN, 3, 4}));
+    PlaceDataset de = open_oxford(d.path, o);
+    CHECK(error_of([&] { de.get(1); }).find("run1/tfidf_pca/stereo_centre/201.bin: non-finite value at 1") !=
+          std::string::npos);
+    put(d.path + "/run1/tfidf_pca/stereo_centre/201.bin", encode_cloud_f32({1, 2, 3, -INFINITY}));
+    CHECK(error_of([&] { de.get(1); }).find("201.bin: non-finite value at 3") != std::string::npos);
   }
 }

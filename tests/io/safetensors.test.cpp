@@ -2,6 +2,7 @@
 
 #include <cstdio>
 #include <filesystem>
+#include <mssplace/io/npy.hpp>
 #include <mssplace/io/safetensors.hpp>
 #include <string>
 
@@ -126,5 +127,32 @@ TEST_SUITE("io") {
     CHECK(has(parse_error(make_file(R"({"__metadata__":{"a":1}})", "")), "not a string"));
     // missing file
     CHECK_THROWS_AS(SafeTensors::load("/nonexistent/dir/file.safetensors"), IoError);
+  }
+
+  TEST_CASE("limits: a 100-byte file cannot ask for gigabytes (header length, shape, npy shape)") {
+    auto file = [](std::uint64_t n, const std::string& header, std::size_t data) {
+      std::string f(8, '\0');
+      for (int i = 0; i < 8; ++i) f[static_cast<std::size_t>(i)] = static_cast<char>((n >> (8 * i)) & 0xff);
+      return f + header + std::string(data, '\0');
+    };
+    const std::string big_len = file(std::uint64_t{1} << 40, "{}", 90);
+    CHECK_THROWS_WITH_AS(io::SafeTensors::parse(big_len, "a.st"),
+                         doctest::Contains("a.st: header length 1099511627776 runs beyond the end of the file (100 bytes)"),
+                         IoError);
+    const std::string h = R"({"w":{"dtype":"F32","shape":[1048576,1048576],"data_offsets":[0,4]}})";
+    CHECK_THROWS_WITH_AS(io::SafeTensors::parse(file(h.size(), h, 4), "b.st"),
+                         doctest::Contains("b.st: tensor 'w' holds 4 bytes but shape [1048576, 1048576] of F32 needs"),
+                         IoError);
+    const std::string h2 = R"({"w":{"dtype":"F64","shape":[1099511627776,1099511627776],"data_offsets":[0,0]}})";
+    CHECK_THROWS_WITH_AS(io::SafeTensors::parse(file(h2.size(), h2, 0), "c.st"), doctest::Contains("shape is too large"),
+                         IoError);
+    CHECK(io::max_safetensors_header == 100000000u);
+    std::string npy("\x93NUMPY\x01\x00", 8);
+    std::string dict = "{'descr': '<f4', 'fortran_order': False, 'shape': (100000, 100000), }";
+    npy += static_cast<char>(dict.size() & 0xff);
+    npy += static_cast<char>(dict.size() >> 8);
+    npy += dict + std::string(16, '\0');
+    CHECK_THROWS_WITH_AS(io::parse_npy(npy, "d.npy"), doctest::Contains("d.npy: .npy data holds 16 bytes but shape"),
+                         IoError);
   }
 }

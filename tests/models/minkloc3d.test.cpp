@@ -4,6 +4,7 @@
 #include <mssplace/core/concepts.hpp>
 #include <mssplace/io/state_dict.hpp>
 #include <limits>
+#include <mssplace/data/cloud_batch.hpp>
 #include <mssplace/models/cloud_infer.hpp>
 #include <mssplace/models/minkloc3d.hpp>
 
@@ -279,5 +280,31 @@ TEST_SUITE("models") {
     io::SafeTensors w2 = w;
     w2.tensors.erase("backbone.tconvs.1.kernel");
     CHECK_THROWS_WITH_AS(infer_cloud(w2, coords, feats), doctest::Contains("backbone.tconvs.1.kernel"), IoError);
+  }
+
+  TEST_CASE("bad data: clouds that quantise to a single voxel give finite descriptors (eval and train)") {
+    // 50 points inside one 0.01 voxel: after quantisation each sample is one voxel.
+    std::vector<Tensor<float>> clouds;
+    for (int b = 0; b < 2; ++b) {
+      auto c = Tensor<float>::empty({50, 3});
+      for (index_t i = 0; i < c.numel(); ++i) c[i] = 0.301f + 0.00001f * static_cast<float>(i % 7) + 0.1f * b;
+      clouds.push_back(c);
+    }
+    auto [coords, feats] = data::quantize_clouds(clouds, 0.01);
+    REQUIRE(coords.dim(0) == 2);
+    Rng rng(9);
+    MinkLoc3Dv2<float> model(rng);
+    for (Mode mode : {Mode::eval, Mode::train}) {
+      Context<float> ctx(mode);
+      auto d = model.forward(ctx, sparse::make_sparse<3>(ctx, coords, feats));
+      REQUIRE(d.dim(0) == 2);
+      for (index_t i = 0; i < d.value().numel(); ++i) REQUIRE(std::isfinite(d.value()[i]));
+      if (mode == Mode::train) {
+        ctx.backward(d);
+        bool finite = true;
+        visit_parameters(model, [&](std::string_view, auto& p) { finite = finite && p.grad.array().isFinite().all(); });
+        CHECK(finite);
+      }
+    }
   }
 }

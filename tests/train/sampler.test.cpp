@@ -78,4 +78,22 @@ TEST_SUITE("train") {
     for (const auto& b : s1.epoch()) CHECK(b.size() == 22);
     CHECK_THROWS_AS(BatchSampler(idx, {.batch_size = 3}), ValueError);
   }
+
+  TEST_CASE("bad data: a batch with no valid triplet is skipped and counted, never trained on") {
+    // Two clusters 1 km apart, each 8 places within 2 m: any batch mixes them (a triplet
+    // exists) or not; with everything in one cluster no batch has a negative.
+    std::vector<Position> one;
+    for (int i = 0; i < 8; ++i) one.push_back({0.25 * i, 0});
+    NeighbourIndex idx(one);
+    BatchSampler s(idx, {.batch_size = 4, .seed = 5});
+    CHECK(s.epoch().empty());
+    CHECK(s.skipped_batches() == 2);
+    auto two = one;
+    for (int i = 0; i < 8; ++i) two.push_back({1000 + 0.25 * i, 0});
+    NeighbourIndex idx2(two);
+    BatchSampler s2(idx2, {.batch_size = 16, .seed = 5});
+    const auto b = s2.epoch();
+    REQUIRE(b.size() == 1);
+    CHECK(s2.skipped_batches() == 0);
+  }
 }

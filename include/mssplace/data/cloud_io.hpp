@@ -4,7 +4,8 @@
 //   NCLT (OPR layout):     float32 x,y,z    (12-byte records, metres)
 //   KITTI velodyne:        float32 x,y,z,r  (16-byte records, metres)
 // Readers return float32 [N, fields]. A size that is not a whole number of
-// records, an empty file and NaN/Inf coordinates are errors naming the path.
+// records, an empty file, NaN/Inf coordinates and a cloud left empty by the
+// range filter are errors naming the path.
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -69,6 +70,8 @@ inline Tensor<float> decode_cloud(const std::string& bytes, const std::string& p
       }
     }
     vals.resize(keep * F);
+    MSSPLACE_CHECK(keep > 0, IoError, path, ": none of its ", n, " points lies within max_point_distance ",
+                   o.max_point_distance, " (an empty cloud cannot be a place sample)");
   }
   const index_t kept = static_cast<index_t>(vals.size() / F);
   auto t = Tensor<float>::empty({kept, F});

@@ -8,8 +8,11 @@
 //   <root>/<track>/descriptions/<cam>.csv          (columns: timestamp, description)
 //   <root>/<track>/<text_embeddings>/<cam>/<ts>.bin|.npy|.safetensors (float32 [D]; torch .pt must be converted)
 // Construction checks that every needed file exists (and that cloud sizes are
-// whole records) so a missing file is reported before training starts; with
-// BadSamplePolicy::skip those rows are dropped and listed in bad_samples().
+// whole records) so a missing file is reported before training starts; a row
+// repeating an earlier row's sample (the same cloud file, or without clouds the
+// same track and timestamp) is bad too. With BadSamplePolicy::skip those rows are
+// dropped and listed in bad_samples(). A description file that repeats a
+// timestamp is an error naming the file and both lines.
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -69,9 +72,15 @@ class PlaceDataset {
         expected_points_(expected_points) {
     for (const auto& c : opt_.cameras) check_camera(c, kind_);
     if (opt_.texts) load_descriptions(rows);
+    std::map<std::string, index_t> seen;  // sample file -> first CSV row (duplicated rows)
     for (auto& r : rows) {
       std::string problem, path;
-      if (opt_.check_files) check_row(r, path, problem);
+      const std::string key = opt_.clouds ? r.cloud_path : r.track + "/" + first_timestamp(r);
+      if (auto [it, fresh] = seen.emplace(key, r.csv_row); !fresh) {
+        path = csv_path_;
+        problem = "duplicated sample " + key + " (also on line " + std::to_string(it->second + 2) + ")";
+      }
+      if (problem.empty() && opt_.check_files) check_row(r, path, problem);
       if (problem.empty() && opt_.texts) text_problem(r, path, problem);
       if (!problem.empty()) {
         if (opt_.on_bad == BadSamplePolicy::fail) fail<IoError>(path, ": ", problem, " (", csv_path_, " line ", r.csv_row + 2, ")");
@@ -151,6 +160,10 @@ class PlaceDataset {
     return root_ + "/" + r.track + "/" + dir + "/" + cam + "/" + it->second + ext;
   }
 
+  static std::string first_timestamp(const PlaceRow& r) {
+    return r.image_ts.empty() ? std::to_string(r.csv_row) : r.image_ts.begin()->second;
+  }
+
   void check_row(const PlaceRow& r, std::string& path, std::string& problem) const {
     namespace fs = std::filesystem;
     auto missing = [&](const std::string& p) {
@@ -200,7 +213,13 @@ class PlaceDataset {
         for (const char* n : {"description", "text", "caption"})
           if (tx < 0) tx = t.find(n);
         MSSPLACE_CHECK(ts >= 0 && tx >= 0, IoError, p, ": expected columns 'timestamp' and 'description'");
-        for (std::size_t k = 0; k < t.size(); ++k) m[t.at(k, ts)] = t.at(k, tx);
+        std::map<std::string, std::size_t> line;
+        for (std::size_t k = 0; k < t.size(); ++k) {
+          const auto [it, fresh] = line.emplace(t.at(k, ts), k);
+          MSSPLACE_CHECK(fresh, IoError, p, ": line ", k + 2, ": timestamp ", t.at(k, ts),
+                         " is duplicated (first on line ", it->second + 2, ")");
+          m[t.at(k, ts)] = t.at(k, tx);
+        }
       }
   }
   void text_problem(const PlaceRow& r, std::string& path, std::string& problem) const {

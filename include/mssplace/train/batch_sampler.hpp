@@ -4,6 +4,9 @@
 // ai+ is a positive (0 < d < 10 m) of ai, preferring positives not yet used
 // this epoch. Seeded; batches are regenerated every epoch from the same
 // running generator, so epoch k's batches depend only on the seed and k.
+// Skip policy: a batch without any valid triplet (no anchor has a negative in
+// it) is dropped and counted in skipped_batches(); an epoch left with no batch
+// at all is the trainer's error.
 // The stream is mssplace's Rng, not numpy's PCG64: the algorithm is the
 // reference's, the particular shuffles are not (documented in docs/policies.md).
 #include <algorithm>
@@ -48,6 +51,7 @@ class BatchSampler {
     for (index_t i = 0; i < n; ++i) where[static_cast<std::size_t>(i)] = i;
     std::vector<std::vector<index_t>> batches;
     std::vector<index_t> batch;
+    skipped_ = 0;
     const index_t ppg = opt_.positives_per_group;
     // O(1) removal: swap with the last element (the order of `unused` is
     // irrelevant: anchors are drawn uniformly from it)
@@ -63,7 +67,8 @@ class BatchSampler {
       if (static_cast<index_t>(batch.size()) >= opt_.batch_size || unused.empty()) {
         if (static_cast<index_t>(batch.size()) >= 2 * ppg) {
           if (opt_.drop_last && static_cast<index_t>(batch.size()) < opt_.batch_size) break;
-          batches.push_back(std::move(batch));
+          if (has_triplet(batch)) batches.push_back(std::move(batch));
+          else ++skipped_;
           batch.clear();
           if (opt_.max_batches && static_cast<index_t>(batches.size()) >= opt_.max_batches) break;
         }
@@ -94,7 +99,23 @@ class BatchSampler {
     return batches;
   }
 
+  /// Batches the last epoch() dropped because no anchor had both a positive and
+  /// a negative in them (every place within 50 m of every other): such a batch
+  /// gives the miner no triplet, so a step would only apply weight decay.
+  index_t skipped_batches() const { return skipped_; }
+
  private:
+  // Some anchor with a positive (by construction its group) and a negative (d >= 50 m) in the batch.
+  bool has_triplet(const std::vector<index_t>& batch) const {
+    for (index_t a : batch) {
+      const auto& nn = index_->non_negatives(a);
+      for (index_t k : batch)
+        if (!std::binary_search(nn.begin(), nn.end(), k)) return true;
+    }
+    return false;
+  }
+
+  index_t skipped_ = 0;
   const NeighbourIndex* index_;
   BatchSamplerOptions opt_;
   Rng rng_;
