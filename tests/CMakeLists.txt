@@ -16,7 +16,8 @@ target_compile_definitions(mssplace_test_support INTERFACE
   MSSPLACE_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
 set(MSSPLACE_TEST_OPT "-O2" CACHE STRING "Optimisation flag of the tests (the sanitizer build uses -O1)")
 target_compile_options(mssplace_test_support INTERFACE ${MSSPLACE_TEST_OPT})
-# A subset of test folders (;-list, e.g. the sanitizer build's); empty = every folder
+# A subset of test folders or files (;-list of "dir" or "dir/name" for dir/name.test.cpp,
+# e.g. the sanitizer build's, scripts/sanitize.sh); empty = every folder
 # plus the header, ODR, compile-fail and install checks.
 set(MSSPLACE_TEST_DIRS "" CACHE STRING "Only build the tests of these folders (empty = all)")
 
@@ -29,8 +30,19 @@ foreach(dir IN LISTS _test_dirs)
   if(NOT _srcs OR (dir STREQUAL "apps" AND NOT TARGET mssplace_cli))  # tests/apps runs the built CLI
     continue()
   endif()
-  if(MSSPLACE_TEST_DIRS AND NOT dir IN_LIST MSSPLACE_TEST_DIRS)
-    continue()
+  if(MSSPLACE_TEST_DIRS AND NOT dir IN_LIST MSSPLACE_TEST_DIRS)  # else only the listed files "dir/name"
+    set(_keep)
+    foreach(src IN LISTS _srcs)
+      get_filename_component(_name ${src} NAME)
+      string(REGEX REPLACE "\\.test\\.cpp$" "" _name "${_name}")
+      if("${dir}/${_name}" IN_LIST MSSPLACE_TEST_DIRS)
+        list(APPEND _keep ${src})
+      endif()
+    endforeach()
+    if(NOT _keep)
+      continue()
+    endif()
+    set(_srcs ${_keep})
   endif()
   set(exe test_${dir})
   add_executable(${exe} ${_srcs} $<TARGET_OBJECTS:mssplace_test_main>)

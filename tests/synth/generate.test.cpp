@@ -112,4 +112,31 @@ TEST_SUITE("synth") {
     CHECK(matched == queries);
     fs::remove_all(d);
   }
+
+  TEST_CASE("synth: a full disk part-way stops with a clear error and leaves no half-written file") {
+    const std::string a = tmp("full_a"), b = tmp("full_b");
+    for (const auto& d : {a, b}) fs::remove_all(d);
+    const auto cfg = synth::preset_config("tiny");
+    const auto st = synth::generate_dataset(a, cfg, 5);
+    const auto whole = snapshot(a);
+    std::string err;
+    {
+      io::WriteFaultScope disk_full(static_cast<std::int64_t>(st.bytes / 2));  // the disk fills half-way
+      try {
+        synth::generate_dataset(b, cfg, 5);
+      } catch (const IoError& e) {
+        err = e.what();
+      }
+    }
+    CHECK(err.find("write failed: No space left on device") != std::string::npos);
+    const auto part = snapshot(b);
+    CHECK(!part.empty());
+    CHECK(part.size() < whole.size());
+    CHECK(!part.count("synth_meta.json"));  // written last: its absence marks an unfinished output
+    for (const auto& [k, v] : part) {
+      CHECK_MESSAGE(k.find(".tmp.") == std::string::npos, "temporary left behind: ", k);
+      CHECK_MESSAGE((whole.count(k) && whole.at(k) == v), "half-written or foreign file: ", k);
+    }
+    for (const auto& d : {a, b}) fs::remove_all(d);
+  }
 }
