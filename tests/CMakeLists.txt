@@ -13,7 +13,8 @@ target_include_directories(mssplace_test_support INTERFACE ${CMAKE_CURRENT_SOURC
 target_compile_definitions(mssplace_test_support INTERFACE
   MSSPLACE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   MSSPLACE_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden"
-  MSSPLACE_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
+  MSSPLACE_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data"
+  MSSPLACE_PROJECT_VERSION="${PROJECT_VERSION}")
 target_compile_options(mssplace_test_support INTERFACE -O2)
 
 file(GLOB _test_dirs LIST_DIRECTORIES true RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/*)

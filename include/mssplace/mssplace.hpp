@@ -1,6 +1,7 @@
 #pragma once
 // Umbrella header: everything in mssplace. Fine-grained includes
 // (mssplace/ops/conv2d.hpp, ...) stay usable and are faster to compile.
+#include "mssplace/version.hpp"
 #include "mssplace/core.hpp"
 #include "mssplace/ops.hpp"
 #include "mssplace/layers.hpp"
