@@ -9,6 +9,7 @@
 #include "mssplace/layers/layer_norm.hpp"
 #include "mssplace/layers/linear.hpp"
 #include "mssplace/layers/mlp.hpp"
+#include "mssplace/layers/netvlad.hpp"
 #include "mssplace/layers/pool2d.hpp"
 #include "mssplace/layers/self_attention.hpp"
 #include "mssplace/layers/eca.hpp"

@@ -7,6 +7,7 @@
 #include "mssplace/ops/dropout.hpp"
 #include "mssplace/ops/gem.hpp"
 #include "mssplace/ops/layer_norm.hpp"
+#include "mssplace/ops/normalize.hpp"
 #include "mssplace/ops/reduce.hpp"
 #include "mssplace/ops/shape.hpp"
 #include "mssplace/ops/softmax.hpp"

@@ -49,9 +49,9 @@ inline double max_diff(const mssplace::Tensor<double>& a, const mssplace::Tensor
 }
 
 template <class L>
-void check_layer_case(L& layer, const std::string& name, mssplace::Mode mode, double tol = 1e-10) {
+void check_layer_case(L& layer, const std::string& name, mssplace::Mode mode, double tol = 1e-10,
+                      const mssplace::io::SafeTensors& g = layer_golden()) {
   using namespace mssplace;
-  const auto& g = layer_golden();
   const std::string pre = name + ":";
   // weights and buffers by name, both directions
   std::set<std::string> golden_params;
