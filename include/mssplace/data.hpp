@@ -4,6 +4,7 @@
 // augmentations (augment_*.hpp, reference §8.8).
 #include "mssplace/data/augment_cloud.hpp"
 #include "mssplace/data/augment_image.hpp"
+#include "mssplace/data/bev_raster.hpp"
 #include "mssplace/data/cameras.hpp"
 #include "mssplace/data/cloud_batch.hpp"
 #include "mssplace/data/cloud_io.hpp"
