@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <mssplace/core/parallel.hpp>
 #include <mssplace/data/cameras.hpp>
+#include <mssplace/io/run_config.hpp>
 #include <mssplace/synth/generate.hpp>
 #include <mssplace/train/unimodal.hpp>
 #include <mssplace/viz/plot.hpp>
@@ -25,6 +26,7 @@ struct Args {
   unsigned long long seed = 1;
   int threads = 0;
   double epoch_scale = 1.0;
+  index_t max_batches = 0;  ///< per epoch, 0 = all (a quick run for tests)
   bool regenerate = false, quiet = false;
 };
 
@@ -122,6 +124,7 @@ void run(const Args& a) {
     c.validate_every = b.validate_every;
     c.batch_limit = b.batch_limit;
     c.voxel = b.voxel;
+    c.max_batches_per_epoch = a.max_batches;
     const auto tb = std::chrono::steady_clock::now();
     const double cb = cpu_now();
     std::printf("== training %s (%s, cameras %s, %d epochs)\n", b.name.c_str(), modality_name(b.modality),
@@ -197,16 +200,28 @@ void run(const Args& a) {
   viz::line_plot({curves[0], curves[2], curves[6]}, po).save_png(a.out + "/recall_curves_L_I_LI.png");
   // late-fusion checkpoints from the separately trained branches
   fs::create_directories(a.out + "/checkpoints");
+  // Each branch's weights carry its configuration (io::RunConfig); the late-fusion file
+  // merges them: the image branch's cameras and image size, the LiDAR branch's voxel, and
+  // the fusion scales (each module's descriptor is multiplied by its scale before the
+  // concatenation), so `mssplace infer` on it gives the demo's fused rows.
   auto assemble = [&](const std::string& name, const std::vector<std::pair<std::string, std::string>>& parts) {
     io::SafeTensors st;
-    nlohmann::ordered_json sc = nlohmann::ordered_json::object();
+    io::RunConfig cfg;
+    cfg.modality = name;
+    cfg.dataset = "oxford";
+    cfg.protocol = "opr-ar@n (test split, 25 m)";
+    cfg.extra["world"] = "synthetic '" + a.preset + "', seed " + std::to_string(a.seed);
     for (const auto& [branch, prefix] : parts) {
       const auto w = io::SafeTensors::load(weights.at(branch));
       for (const auto& [k, e] : w.tensors) st.tensors[prefix + k] = e;
-      sc[prefix.substr(0, prefix.size() - 1)] = scale.at(branch);
+      cfg.fusion_scales.push_back(scale.at(branch));
+      const auto bc = io::RunConfig::read(w);
+      MSSPLACE_CHECK(bc.has_value(), IoError, w.source, ": branch weights without a configuration");
+      if (bc->voxel) cfg.voxel = bc->voxel;
+      if (prefix == "image_module.") cfg.cameras = bc->cameras, cfg.image = bc->image;
     }
-    // the demo's fusion scales (multiply each module's descriptor before concatenating)
-    st.metadata["descriptor_scales"] = sc.dump();
+    cfg.write(st);
+    st.metadata["format"] = "mssplace-weights";
     st.save(a.out + "/checkpoints/" + name + ".safetensors");
   };
   assemble("mssplace-li", {{"I(A)", "image_module."}, {"L", "cloud_module."}});
@@ -225,6 +240,8 @@ mssplace::cli::Register reg{{"demo", "Synthetic world -> train every branch -> t
                                app.add_option("--seed", a->seed, "seed")->capture_default_str();
                                app.add_option("--epoch-scale", a->epoch_scale, "multiply every branch's epochs")
                                    ->capture_default_str();
+                               app.add_option("--max-batches", a->max_batches,
+                                              "batches per epoch (0 = all; a quick smoke run)");
                                app.add_option("--threads", a->threads, "threads (0 = OpenMP default)");
                                app.add_flag("--regenerate", a->regenerate, "generate the world even if it exists");
                                app.add_flag("--quiet,-q", a->quiet, "no progress bars");

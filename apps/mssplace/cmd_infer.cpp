@@ -3,12 +3,17 @@
 // The models are registered by apps/mssplace/infer_<model>.cpp (see infer_registry.hpp);
 // contract names that no file registers yet answer "model NAME is not available yet".
 // The output holds final_descriptor float32 [B, D] (B = 1 gives [1, D]).
+// Weights that carry the run's configuration (io::RunConfig, written by `train` and `demo`)
+// need no repeated flags: see infer_config.hpp (model, cameras, voxel for raw points,
+// fusion scales); --voxel / --cameras that contradict it are refused.
 #include <algorithm>
+#include <optional>
 #include <mssplace/core/error.hpp>
 #include <mssplace/io/safetensors.hpp>
 #include <string>
 
 #include "command.hpp"
+#include "infer_config.hpp"
 #include "infer_registry.hpp"
 
 namespace mssplace::cli {
@@ -20,33 +25,43 @@ std::string join(const std::vector<std::string>& v) {
   return s;
 }
 
-void run_infer(const std::string& model, const std::string& weights, const std::string& input,
-               const std::string& output) {
+struct InferArgs {
+  std::string model, weights, input, output;
+  std::optional<double> voxel;
+  std::optional<std::vector<std::string>> cameras;
+};
+
+void run_infer(const InferArgs& a) {
   const auto& names = infer_model_names();
   const InferModel* m = nullptr;
   for (const auto& r : infer_models())
-    if (r.name == model) m = &r;
+    if (r.name == a.model) m = &r;
   if (!m) {
-    MSSPLACE_CHECK(std::find(names.begin(), names.end(), model) != names.end(), ValueError, "unknown model '",
-                   model, "' (models: ", join(names), ")");
-    fail<ValueError>("model ", model, " is not available yet (its branch is not built into this mssplace)");
+    MSSPLACE_CHECK(std::find(names.begin(), names.end(), a.model) != names.end(), ValueError, "unknown model '",
+                   a.model, "' (models: ", join(names), ")");
+    fail<ValueError>("model ", a.model, " is not available yet (its branch is not built into this mssplace)");
   }
-  const io::SafeTensors w = io::SafeTensors::load(weights);
-  const io::SafeTensors in = io::SafeTensors::load(input);
+  const io::SafeTensors w = io::SafeTensors::load(a.weights);
+  const auto cfg = io::RunConfig::read(w);
+  if (cfg) check_model(a.model, *cfg);
+  const io::SafeTensors raw = io::SafeTensors::load(a.input);
+  check_cameras(raw, cfg ? &*cfg : nullptr, a.cameras);
+  if (cfg) check_image_size(raw, *cfg);
+  const io::SafeTensors in = quantise_points(raw, cfg ? &*cfg : nullptr, a.voxel);
   io::SafeTensors out = m->run(w, in);
-  MSSPLACE_CHECK(out.contains("final_descriptor"), Error, "model ", model, " produced no final_descriptor");
+  MSSPLACE_CHECK(out.contains("final_descriptor"), Error, "model ", a.model, " produced no final_descriptor");
   const auto& d = out.at("final_descriptor");
-  MSSPLACE_CHECK(d.dtype == io::DType::F32 && d.shape.rank() == 2, Error, "model ", model,
+  MSSPLACE_CHECK(d.dtype == io::DType::F32 && d.shape.rank() == 2, Error, "model ", a.model,
                  " produced final_descriptor ", io::dtype_name(d.dtype), " ", d.shape.str(), ", expected F32 [B, D]");
-  out.metadata["model"] = model;
-  out.save(output);
+  if (cfg) apply_fusion_scales(out, *cfg);
+  out.metadata["model"] = a.model;
+  out.save(a.output);
 }
 
 void setup(CLI::App& app) {
-  struct Args {
-    std::string model, weights, input, output;
-  };
-  auto a = std::make_shared<Args>();
+  auto a = std::make_shared<InferArgs>();
+  auto voxel = std::make_shared<double>(0.0);
+  auto cameras = std::make_shared<std::vector<std::string>>();
   std::string names;
   for (const auto& n : infer_model_names()) {
     bool avail = false;
@@ -55,9 +70,19 @@ void setup(CLI::App& app) {
   }
   app.add_option("--model", a->model, "model name:" + names)->required();
   app.add_option("--weights", a->weights, "weights (.safetensors, PyTorch state-dict names)")->required();
-  app.add_option("--input", a->input, "input batch (.safetensors, OpenPlaceRecognition keys)")->required();
+  app.add_option("--input", a->input,
+                 "input batch (.safetensors, OpenPlaceRecognition keys; raw clouds as pointclouds_lidar_points "
+                 "float32 [N, 3] + pointclouds_lidar_lengths int32 [B])")
+      ->required();
   app.add_option("--output", a->output, "output (.safetensors with final_descriptor float32 [B, D])")->required();
-  app.callback([a] { run_infer(a->model, a->weights, a->input, a->output); });
+  auto* vo = app.add_option("--voxel", *voxel, "quantisation step for raw points (default: the checkpoint's)");
+  auto* co = app.add_option("--cameras", *cameras, "cameras the batch must hold (default: the checkpoint's)")
+                 ->delimiter(',');
+  app.callback([a, voxel, cameras, vo, co] {
+    if (vo->count()) a->voxel = *voxel;
+    if (co->count()) a->cameras = *cameras;
+    run_infer(*a);
+  });
 }
 
 Register reg{{"infer", "compute place descriptors with a model in eval mode", setup}};

@@ -15,45 +15,16 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include "apps/cli_run.hpp"
 #include "support/hashed_weights.hpp"
 #include "support/testing.hpp"
 
 using namespace mssplace;
 namespace fs = std::filesystem;
 
+using namespace apps_testing;
+
 namespace {
-
-struct Run {
-  int rc = -1;
-  std::string log;  // stdout and stderr together
-};
-
-/// A scratch folder per test binary run (removed at exit).
-const fs::path& scratch() {
-  static const struct Dir {
-    fs::path p = fs::temp_directory_path() / ("mssplace_apps_" + std::to_string(::getpid()));
-    Dir() { fs::create_directories(p); }
-    ~Dir() {
-      std::error_code ec;
-      fs::remove_all(p, ec);
-    }
-  } dir;
-  return dir.p;
-}
-
-/// Runs the built `mssplace` with args (already quoted where needed).
-Run cli(const std::string& args) {
-  const fs::path log = scratch() / "cli.log";
-  const std::string cmd = std::string("\"") + MSSPLACE_CLI + "\" " + args + " > \"" + log.string() + "\" 2>&1";
-  Run r;
-  const int st = std::system(cmd.c_str());
-  r.rc = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  std::ifstream f(log);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  r.log = ss.str();
-  return r;
-}
 
 std::string infer_args(const std::string& model, const fs::path& w, const fs::path& in, const fs::path& out) {
   return "infer --model " + model + " --weights \"" + w.string() + "\" --input \"" + in.string() + "\" --output \"" +

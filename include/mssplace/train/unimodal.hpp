@@ -11,6 +11,7 @@
 // evaluated with the OpenPlaceRecognition protocol (eval/recall.hpp); best and
 // last checkpoints go to out_dir (weights with PyTorch names; the text branch
 // also writes out_dir/tfidf.safetensors).
+#include <cmath>
 #include <filesystem>
 #include <memory>
 #include <string>
@@ -20,6 +21,7 @@
 #include "mssplace/data/augment_image.hpp"
 #include "mssplace/data/oxford.hpp"
 #include "mssplace/eval/recall.hpp"
+#include "mssplace/io/run_config.hpp"
 #include "mssplace/models/image_branch.hpp"
 #include "mssplace/models/minkloc3d.hpp"
 #include "mssplace/models/text_model.hpp"
@@ -234,6 +236,32 @@ inline Tensor<float> describe(UnimodalModel& model, const data::PlaceDataset& ds
   }, batch);
 }
 
+/// The configuration written into the branch's weights (describe / eval / infer read it back).
+inline io::RunConfig run_config(const UnimodalConfig& c, const data::PlaceDataset& train_ds) {
+  io::RunConfig r;
+  r.modality = modality_name(c.modality);
+  r.dataset = "oxford";
+  r.protocol = "opr-ar@n (val split '" + c.val_subset + "', 25 m)";
+  if (c.modality != Modality::lidar) r.cameras = c.cameras;
+  if (c.modality == Modality::lidar) r.voxel = c.voxel;
+  if ((c.modality == Modality::image || c.modality == Modality::semantic) && train_ds.size() > 0 && !c.cameras.empty()) {
+    const auto img = c.modality == Modality::image ? train_ds.load_image(0, c.cameras[0]) : train_ds.load_mask(0, c.cameras[0]);
+    io::ImageConfig ic{img.height, img.width, {}, {}};
+    if (c.modality == Modality::image) {  // data::image_to_tensor: (pixel / 255 - mean) / std
+      for (int k = 0; k < 3; ++k) {  // the float constants as the decimals they stand for (0.485, not 0.48500001)
+        ic.mean.push_back(std::round(double(data::imagenet_mean[k]) * 1e6) / 1e6);
+        ic.std.push_back(std::round(double(data::imagenet_std[k]) * 1e6) / 1e6);
+      }
+    } else {  // data::mask_to_tensor: class id / 255
+      ic.mean = {0.0};
+      ic.std = {1.0};
+    }
+    r.image = ic;
+  }
+  if (c.modality == Modality::text) r.extra["tfidf"] = "tfidf.safetensors";
+  return r;
+}
+
 /// Trains one branch; returns the best validation AR@1 and where the checkpoints are.
 inline UnimodalResult train_unimodal(const UnimodalConfig& c) {
   const auto train_ds = data::open_oxford(c.root, dataset_options(c, "train"), 0);
@@ -277,7 +305,8 @@ inline UnimodalResult train_unimodal(const UnimodalConfig& c) {
   };
   TrainerOptions to{.epochs = c.epochs, .milestones = c.milestones, .seed = c.seed, .out_dir = c.out_dir,
                     .progress = c.progress, .max_batches_per_epoch = c.max_batches_per_epoch,
-                    .label = std::string(modality_name(c.modality)), .validate_every = c.validate_every};
+                    .label = std::string(modality_name(c.modality)), .validate_every = c.validate_every,
+                    .metadata = {{io::RunConfig::metadata_key, run_config(c, train_ds).to_json().dump()}}};
   auto finish = [&](auto& trainer) {
     if (!c.resume.empty()) trainer.resume(c.resume);
     trainer.fit(detail::positions_of(train_ds), hooks);

@@ -1,0 +1,48 @@
+#pragma once
+// Running the built `mssplace` CLI from tests/apps: a scratch folder per test binary
+// run (removed at exit) and cli(args) -> exit status + everything it printed.
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <sys/wait.h>
+#include <unistd.h>
+
+namespace apps_testing {
+
+namespace fs = std::filesystem;
+
+struct Run {
+  int rc = -1;
+  std::string log;  // stdout and stderr together
+};
+
+/// A scratch folder per test binary run (removed at exit).
+inline const fs::path& scratch() {
+  static const struct Dir {
+    fs::path p = fs::temp_directory_path() / ("mssplace_apps_" + std::to_string(::getpid()));
+    Dir() { fs::create_directories(p); }
+    ~Dir() {
+      std::error_code ec;
+      fs::remove_all(p, ec);
+    }
+  } dir;
+  return dir.p;
+}
+
+/// Runs the built `mssplace` with args (already quoted where needed).
+inline Run cli(const std::string& args) {
+  const fs::path log = scratch() / "cli.log";
+  const std::string cmd = std::string("\"") + MSSPLACE_CLI + "\" " + args + " > \"" + log.string() + "\" 2>&1";
+  Run r;
+  const int st = std::system(cmd.c_str());
+  r.rc = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  std::ifstream f(log);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  r.log = ss.str();
+  return r;
+}
+
+}  // namespace apps_testing
