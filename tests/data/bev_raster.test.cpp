@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <mssplace/data/bev_raster.hpp>
 #include <mssplace/data/cloud_io.hpp>
 #include <mssplace/data/image_io.hpp>
@@ -107,6 +108,34 @@ TEST_SUITE("data") {
     BevRasterOptions wide;
     wide.range = 40;
     CHECK(data::rasterise_bev(four, wide).width == 201);
+  }
+
+  TEST_CASE("BEV rasteriser options round trip through JSON (a checkpoint's configuration); bad ones name the key") {
+    BevRasterOptions o;
+    o.anchor = data::VoxelAnchor::origin;
+    o.index = data::CellIndex::floor;
+    o.range = 40;
+    o.drop_singletons = true;
+    const auto back = data::bev_options_from_json(data::bev_options_to_json(o), "W.safetensors");
+    CHECK(data::bev_options_to_json(back) == data::bev_options_to_json(o));
+    CHECK(back.min_z == -1.2);
+    BevRasterOptions all;
+    all.min_z = -std::numeric_limits<double>::infinity();
+    CHECK(std::isinf(data::bev_options_from_json(data::bev_options_to_json(all), "W").min_z));
+    auto err = [](const nlohmann::json& j) {
+      try {
+        data::bev_options_from_json(j, "W.safetensors");
+      } catch (const IoError& e) {
+        return std::string(e.what());
+      }
+      return std::string();
+    };
+    CHECK(err({{"cel", 0.4}}).find("W.safetensors: BEV rasteriser option 'cel' is unknown") != std::string::npos);
+    CHECK(err({{"cell", "0.4"}}).find("'cell' must be a number") != std::string::npos);
+    CHECK(err({{"index", "round"}}).find("'index' must be \"truncate\" or \"floor\"") != std::string::npos);
+    CHECK(err({{"max_count", 2.5}}).find("'max_count' must be an integer") != std::string::npos);
+    CHECK(err({{"cell", -1}}).find("W.safetensors: BevRasterOptions: crop") != std::string::npos);
+    CHECK(err(nlohmann::json::array()).find("not a JSON object") != std::string::npos);
   }
 
   TEST_CASE("rasterise_bev: bad input gives clear errors") {

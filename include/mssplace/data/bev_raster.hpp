@@ -24,6 +24,8 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <nlohmann/json.hpp>
+#include <string>
 #include <vector>
 
 #include "mssplace/core/error.hpp"
@@ -61,6 +63,65 @@ struct BevRasterOptions {
                    " gives an image over 8193 pixels wide");
   }
 };
+
+/// The options as the JSON object stored in a checkpoint's configuration (io::RunConfig::bev).
+inline nlohmann::json bev_options_to_json(const BevRasterOptions& o) {
+  nlohmann::json j = {{"voxel", o.voxel},
+                      {"anchor", o.anchor == VoxelAnchor::min_bound ? "min_bound" : "origin"},
+                      {"crop", o.crop},
+                      {"cell", o.cell},
+                      {"range", o.range},
+                      {"index", o.index == CellIndex::truncate ? "truncate" : "floor"},
+                      {"max_count", o.max_count},
+                      {"drop_singletons", o.drop_singletons}};
+  if (std::isfinite(o.min_z)) j["min_z"] = o.min_z;  // absent: no height cut (JSON has no -inf)
+  return j;
+}
+
+/// Options from such an object; unknown keys and bad values are IoErrors naming `source`.
+/// Absent keys keep their defaults, except min_z: absent means no height cut (see bev_options_to_json).
+inline BevRasterOptions bev_options_from_json(const nlohmann::json& j, const std::string& source) {
+  auto bad = [&](const std::string& key, const std::string& why) -> void {
+    fail<IoError>(source, ": BEV rasteriser option '", key, "' ", why);
+  };
+  if (!j.is_object()) fail<IoError>(source, ": BEV rasteriser options are not a JSON object: ", j.dump());
+  BevRasterOptions o;
+  o.min_z = -std::numeric_limits<double>::infinity();
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    const std::string& k = it.key();
+    auto num = [&]() -> double {
+      if (!it->is_number()) bad(k, "must be a number, got " + it->dump());
+      return it->get<double>();
+    };
+    auto word = [&](const char* a, const char* b) -> bool {
+      if (!it->is_string() || (it->get<std::string>() != a && it->get<std::string>() != b))
+        bad(k, std::string("must be \"") + a + "\" or \"" + b + "\", got " + it->dump());
+      return it->get<std::string>() == a;
+    };
+    if (k == "voxel") o.voxel = num();
+    else if (k == "crop") o.crop = num();
+    else if (k == "cell") o.cell = num();
+    else if (k == "range") o.range = num();
+    else if (k == "min_z") o.min_z = num();
+    else if (k == "anchor") o.anchor = word("min_bound", "origin") ? VoxelAnchor::min_bound : VoxelAnchor::origin;
+    else if (k == "index") o.index = word("truncate", "floor") ? CellIndex::truncate : CellIndex::floor;
+    else if (k == "max_count") {
+      if (!it->is_number_integer()) bad(k, "must be an integer, got " + it->dump());
+      o.max_count = it->get<int>();
+    } else if (k == "drop_singletons") {
+      if (!it->is_boolean()) bad(k, "must be true or false, got " + it->dump());
+      o.drop_singletons = it->get<bool>();
+    } else {
+      bad(k, "is unknown (voxel, anchor, crop, min_z, cell, range, index, max_count, drop_singletons)");
+    }
+  }
+  try {
+    o.validate();
+  } catch (const ValueError& e) {
+    fail<IoError>(source, ": ", e.what());
+  }
+  return o;
+}
 
 namespace detail {
 
