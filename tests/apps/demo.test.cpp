@@ -3,7 +3,8 @@
 // split (raw points, quantised by infer with the checkpoint's voxel) and `eval` give the
 // demo's table rows L+I(A) and L+I(A)+S(A) exactly. The demo runs at its smallest size
 // (tiny world, one epoch of two batches per branch): seconds, not the full demo's minutes.
-// Also: `info` on the checkpoints, and flags that contradict them are refused.
+// Also: `info` on the checkpoints, and flags and batches that contradict them are refused
+// (all in one test case, so ctest runs the demo once).
 #include <doctest/doctest.h>
 
 #include <filesystem>
@@ -73,10 +74,60 @@ nlohmann::json demo_row(const std::string& name) {
   return {};
 }
 
+/// infer refuses flags and batches that contradict the checkpoint's configuration.
+void check_refusals() {
+  const fs::path w = demo_out() / "checkpoints" / "mssplace-li.safetensors", in = test_batch(false),
+                 out = scratch() / "refused.safetensors";
+  const std::string base = " --weights \"" + w.string() + "\" --input \"" + in.string() + "\" --output \"" +
+                           out.string() + "\"";
+  Run r = cli("infer --model mssplace-li --voxel 0.05" + base);
+  CHECK(r.rc != 0);
+  CHECK(has(r.log, "--voxel 0.05 contradicts the checkpoint's voxel 0.02 (" + w.string() + ")"));
+  r = cli("infer --model mssplace-li --cameras stereo_centre" + base);
+  CHECK(r.rc != 0);
+  CHECK(has(r.log, "--cameras stereo_centre contradicts the checkpoint's cameras"));
+  r = cli("infer --model mssplace-lis" + base);
+  CHECK(r.rc != 0);
+  CHECK(has(r.log, "--model mssplace-lis contradicts the checkpoint's modality mssplace-li"));
+  // agreeing flags are fine
+  r = cli("infer --model mssplace-li --voxel 0.02 --cameras mono_left,mono_rear,mono_right,stereo_centre" + base);
+  CHECK_MESSAGE(r.rc == 0, r.log);
+  // a batch with other cameras than the checkpoint's
+  io::SafeTensors b = io::SafeTensors::load(in.string());
+  b.tensors.erase("images_mono_rear");
+  const fs::path in3 = scratch() / "three_cams.safetensors";
+  b.save(in3.string());
+  r = cli("infer --model mssplace-li --weights \"" + w.string() + "\" --input \"" + in3.string() + "\" --output \"" +
+          out.string() + "\"");
+  CHECK(r.rc != 0);
+  CHECK(has(r.log, "the batch has cameras mono_left,mono_right,stereo_centre but the model takes "
+                   "mono_left,mono_rear,mono_right,stereo_centre (the checkpoint's cameras, "));
+  // images of another size than the checkpoint's
+  b = io::SafeTensors::load(in.string());
+  for (auto& [k, e] : b.tensors)
+    if (k.rfind("images_", 0) == 0) {
+      const index_t B = e.shape[0];
+      b.put(k, Tensor<float>(Shape{B, 3, 16, 24}));
+    }
+  b.save(in3.string());
+  r = cli("infer --model mssplace-li --weights \"" + w.string() + "\" --input \"" + in3.string() + "\" --output \"" +
+          out.string() + "\"");
+  CHECK(r.rc != 0);
+  CHECK(has(r.log, "holds 16 x 24 images but the checkpoint's image size is 32 x 48 (" + w.string() + ")"));
+  // raw points whose lengths do not add up
+  b = io::SafeTensors::load(in.string());
+  b.put<std::int32_t>("pointclouds_lidar_lengths", Shape{1}, {3});
+  b.save(in3.string());
+  r = cli("infer --model mssplace-li --weights \"" + w.string() + "\" --input \"" + in3.string() + "\" --output \"" +
+          out.string() + "\"");
+  CHECK(r.rc != 0);
+  CHECK(has(r.log, "pointclouds_lidar_lengths add up to 3 points"));
+}
+
 }  // namespace
 
 TEST_SUITE("apps") {
-  TEST_CASE("demo checkpoints: infer + eval reproduce the demo's fused rows; info shows the configuration") {
+  TEST_CASE("demo checkpoints: infer + eval reproduce the demo's fused rows and contradicting flags are refused") {
     const fs::path ckpt = demo_out() / "checkpoints";
     const std::string csv = (demo_out() / "world" / "test.csv").string();
     for (const auto& [model, row, masks] : {std::tuple{"mssplace-li", "L+I(A)", false},
@@ -128,54 +179,7 @@ TEST_SUITE("apps") {
     REQUIRE(icfg->image.has_value());
     CHECK(icfg->image->height == 32);
     CHECK(icfg->image->width == 48);
+    check_refusals();  // one test case: the demo runs once per ctest process
   }
 
-  TEST_CASE("infer refuses flags and batches that contradict the checkpoint's configuration") {
-    const fs::path w = demo_out() / "checkpoints" / "mssplace-li.safetensors", in = test_batch(false),
-                   out = scratch() / "refused.safetensors";
-    const std::string base = " --weights \"" + w.string() + "\" --input \"" + in.string() + "\" --output \"" +
-                             out.string() + "\"";
-    Run r = cli("infer --model mssplace-li --voxel 0.05" + base);
-    CHECK(r.rc != 0);
-    CHECK(has(r.log, "--voxel 0.05 contradicts the checkpoint's voxel 0.02 (" + w.string() + ")"));
-    r = cli("infer --model mssplace-li --cameras stereo_centre" + base);
-    CHECK(r.rc != 0);
-    CHECK(has(r.log, "--cameras stereo_centre contradicts the checkpoint's cameras"));
-    r = cli("infer --model mssplace-lis" + base);
-    CHECK(r.rc != 0);
-    CHECK(has(r.log, "--model mssplace-lis contradicts the checkpoint's modality mssplace-li"));
-    // agreeing flags are fine
-    r = cli("infer --model mssplace-li --voxel 0.02 --cameras mono_left,mono_rear,mono_right,stereo_centre" + base);
-    CHECK_MESSAGE(r.rc == 0, r.log);
-    // a batch with other cameras than the checkpoint's
-    io::SafeTensors b = io::SafeTensors::load(in.string());
-    b.tensors.erase("images_mono_rear");
-    const fs::path in3 = scratch() / "three_cams.safetensors";
-    b.save(in3.string());
-    r = cli("infer --model mssplace-li --weights \"" + w.string() + "\" --input \"" + in3.string() + "\" --output \"" +
-            out.string() + "\"");
-    CHECK(r.rc != 0);
-    CHECK(has(r.log, "the batch has cameras mono_left,mono_right,stereo_centre but the model takes "
-                     "mono_left,mono_rear,mono_right,stereo_centre (the checkpoint's cameras, "));
-    // images of another size than the checkpoint's
-    b = io::SafeTensors::load(in.string());
-    for (auto& [k, e] : b.tensors)
-      if (k.rfind("images_", 0) == 0) {
-        const index_t B = e.shape[0];
-        b.put(k, Tensor<float>(Shape{B, 3, 16, 24}));
-      }
-    b.save(in3.string());
-    r = cli("infer --model mssplace-li --weights \"" + w.string() + "\" --input \"" + in3.string() + "\" --output \"" +
-            out.string() + "\"");
-    CHECK(r.rc != 0);
-    CHECK(has(r.log, "holds 16 x 24 images but the checkpoint's image size is 32 x 48 (" + w.string() + ")"));
-    // raw points whose lengths do not add up
-    b = io::SafeTensors::load(in.string());
-    b.put<std::int32_t>("pointclouds_lidar_lengths", Shape{1}, {3});
-    b.save(in3.string());
-    r = cli("infer --model mssplace-li --weights \"" + w.string() + "\" --input \"" + in3.string() + "\" --output \"" +
-            out.string() + "\"");
-    CHECK(r.rc != 0);
-    CHECK(has(r.log, "pointclouds_lidar_lengths add up to 3 points"));
-  }
 }

@@ -110,7 +110,7 @@ TEST_SUITE("data") {
     CHECK(data::rasterise_bev(four, wide).width == 201);
   }
 
-  TEST_CASE("BEV rasteriser options round trip through JSON (a checkpoint's configuration); bad ones name the key") {
+  TEST_CASE("BEV rasteriser options round trip through JSON (a checkpoint's configuration) and bad ones name the key") {
     BevRasterOptions o;
     o.anchor = data::VoxelAnchor::origin;
     o.index = data::CellIndex::floor;

@@ -67,7 +67,7 @@ TEST_SUITE("io") {
     CHECK(back->to_json().dump() == c.to_json().dump());
   }
 
-  TEST_CASE("run configuration: absent keys stay unrecorded; weights without one give nullopt") {
+  TEST_CASE("run configuration: absent keys stay unrecorded and weights without one give nullopt") {
     io::SafeTensors st;
     CHECK_FALSE(RunConfig::read(st).has_value());
     const auto c = RunConfig::parse(R"({"modality": "image"})", "W.safetensors");
@@ -141,7 +141,7 @@ TEST_SUITE("io") {
     }
   }
 
-  TEST_CASE("reconcile: a flag agreeing with the checkpoint or filling a gap is used; a contradiction is refused") {
+  TEST_CASE("reconcile: a flag agreeing with the checkpoint or filling a gap is used and a contradiction is refused") {
     RunConfig c = full();
     c.source = "W.safetensors";
     CHECK(c.reconcile<double>("--voxel", std::nullopt, c.voxel, "voxel", 0.01) == 0.02);
