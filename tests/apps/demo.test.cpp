@@ -2,7 +2,7 @@
 // carry their configuration (cameras, voxel, fusion scales), so `infer` on the demo's test
 // split (raw points, quantised by infer with the checkpoint's voxel) and `eval` give the
 // demo's table rows L+I(A) and L+I(A)+S(A) exactly. The demo runs at its smallest size
-// (tiny world, one epoch of two batches per branch): seconds, not the full demo's minutes.
+// (tiny world, one epoch of two batches per branch): about 20 s of CPU, not the full demo's 9 minutes.
 // Also: `info` on the checkpoints, and flags and batches that contradict them are refused
 // (all in one test case, so ctest runs the demo once).
 #include <doctest/doctest.h>
