@@ -22,6 +22,9 @@
 #include <vector>
 
 #include "command.hpp"
+#include "frame_sources.hpp"
+#include <mssplace/eval/frame_protocol.hpp>
+#include <mssplace/models/raw_pixels.hpp>
 
 namespace mssplace::cli {
 namespace {
@@ -30,9 +33,12 @@ struct EvalArgs {
   std::string csv, descriptors, key = "descriptors", json, plot, label, search = "exact";
   std::vector<std::string> results;
   std::string data, modality, weights, cameras = "F", tfidf;
-  double voxel = 0.01;
   bool details = false;
   int hnsw_ef = 128;
+  // --dataset kitti | kitti-bev: BEVPlace's frame protocol on one sequence
+  std::string dataset = "oxford", sequence;
+  bool raw_pixels = false;
+  double voxel_flag = 0;
 };
 
 Tensor<float> load_descriptors(const std::string& path, const std::string& key) {
@@ -75,32 +81,70 @@ viz::Series curve_from_result(const eval::EvalResult& r, const std::string& labe
   return s;
 }
 
-// Descriptors of DIR/test.csv from a trained branch (the model + dataset path).
-Tensor<float> model_descriptors(const EvalArgs& a) {
-  UnimodalConfig c;
-  c.modality = parse_modality(a.modality);
-  c.root = a.data;
-  c.cameras = a.cameras == "F" || a.cameras == "A" || a.cameras == "F+B" || a.cameras == "L+R"
-                  ? data::camera_set(a.cameras, data::DatasetKind::oxford)
-                  : std::vector<std::string>{a.cameras};
-  Rng rng(0);
-  UnimodalModel model(c.modality, c.cameras, a.voxel, rng);
-  io::load_state_dict(model, a.weights);
-  if (c.modality == Modality::text) {
-    const std::string t = a.tfidf.empty() ? (std::filesystem::path(a.weights).parent_path() / "tfidf.safetensors").string() : a.tfidf;
-    model.tfidf() = text::TfidfPca::load(t);
+SourceArgs source_args(const EvalArgs& a) {
+  SourceArgs s;
+  s.dataset = a.dataset;
+  s.data = a.data;
+  s.sequence = a.sequence;
+  s.weights = a.weights;
+  s.modality = a.modality;
+  s.tfidf = a.tfidf;
+  if (a.cameras != "F") s.cameras = a.cameras;
+  if (a.voxel_flag > 0) s.voxel = a.voxel_flag;
+  return s;
+}
+
+// kitti / kitti-bev: BEVPlace's protocol on --sequence with descriptors from a file, weights or raw pixels.
+void run_frame_eval(const EvalArgs& a) {
+  MSSPLACE_CHECK(!a.data.empty() && !a.sequence.empty(), ValueError, "eval --dataset ", a.dataset,
+                 " needs --data ROOT and --sequence S");
+  const eval::FrameProtocol p = eval::bevplace_protocol(a.sequence);  // unknown sequence: refused before any work
+  const int given = !a.descriptors.empty() + !a.weights.empty() + a.raw_pixels;
+  MSSPLACE_CHECK(given == 1, ValueError, "eval --dataset ", a.dataset,
+                 " needs exactly one of --descriptors D.safetensors, --weights W.safetensors or --raw-pixels");
+  const auto pos = kitti_positions(a.dataset, a.data, a.sequence);
+  Tensor<float> d;
+  std::string what;
+  if (a.raw_pixels) {
+    MSSPLACE_CHECK(a.dataset == "kitti-bev", ValueError, "--raw-pixels describes BEV images: use --dataset kitti-bev");
+    d = raw_pixel_descriptors(data::open_kitti_bev(a.data, a.sequence).load_all(), 4);
+    what = "raw pixels (4x4 block average, L2-normalised)";
+  } else if (!a.weights.empty()) {
+    d = describe_source(source_args(a));
+    what = a.weights;
+  } else {
+    d = load_descriptors(a.descriptors, a.key);
+    what = a.descriptors;
   }
-  const auto ds = data::open_oxford(a.data, dataset_options(c, "test"), 0);
-  return describe(model, ds, c.cameras);
+  MSSPLACE_CHECK(d.dim(0) == static_cast<index_t>(pos.size()), ShapeError, what, ": ", d.dim(0), " descriptors but sequence ",
+                 a.sequence, " has ", pos.size(), " frames (one descriptor per frame, frame order)");
+  const auto r = eval::evaluate_frames(pos, d, p);
+  std::printf("%s %s (%s): %lld queries, %lld database frames, %lld queries without a positive skipped\n",
+              a.dataset.c_str(), a.sequence.c_str(), what.c_str(), static_cast<long long>(r.num_queries),
+              static_cast<long long>(r.num_database), static_cast<long long>(r.num_skipped));
+  for (std::size_t i = 0; i < r.ns.size(); ++i) std::printf("  Recall@%-3lld %.4f\n", static_cast<long long>(r.ns[i]), r.recall[i]);
+  if (!a.json.empty()) {
+    nlohmann::ordered_json out;
+    out["label"] = a.label.empty() ? what : a.label;
+    out["dataset"] = a.dataset;
+    out["sequence"] = a.sequence;
+    out["protocol"] = p.json();
+    const auto j = r.json();
+    for (auto it = j.begin(); it != j.end(); ++it) out[it.key()] = it.value();
+    io::write_file_atomic(a.json, out.dump(1) + "\n");
+    std::printf("wrote %s\n", a.json.c_str());
+  }
 }
 
 void run_eval(EvalArgs a) {
+  check_dataset(a.dataset);
+  if (a.dataset == "kitti" || a.dataset == "kitti-bev") return run_frame_eval(a);
+  MSSPLACE_CHECK(!a.raw_pixels, ValueError, "--raw-pixels is for --dataset kitti-bev");
   std::vector<viz::Series> curves;
   Tensor<float> computed;
   if (!a.data.empty()) {
-    MSSPLACE_CHECK(!a.modality.empty() && !a.weights.empty(), ValueError,
-                   "eval with --data needs --modality and --weights");
-    computed = model_descriptors(a);
+    MSSPLACE_CHECK(!a.weights.empty(), ValueError, "eval with --data needs --weights");
+    computed = describe_source(source_args(a));
     if (a.csv.empty()) a.csv = a.data + "/test.csv";
     if (a.descriptors.empty()) a.descriptors = a.weights;
   }
@@ -164,11 +208,15 @@ void setup(CLI::App& app) {
   app.add_flag("--details", a->details, "also store per-query retrievals in the JSON");
   app.add_option("--data", a->data, "dataset root: compute the descriptors of DIR/test.csv with a model")
       ->check(CLI::ExistingDirectory);
-  app.add_option("--modality", a->modality, "with --data: lidar | image | semantic | text");
-  app.add_option("--weights", a->weights, "with --data: branch weights (.safetensors)")->check(CLI::ExistingFile);
+  app.add_option("--modality", a->modality, "with --weights lacking a stored configuration: lidar | image | semantic | text | bev");
+  app.add_option("--weights", a->weights, "with --data: weights (.safetensors; their stored configuration names the model)")->check(CLI::ExistingFile);
   app.add_option("--cameras", a->cameras, "with --data: camera set F, F+B, L+R, A or one camera name");
   app.add_option("--tfidf", a->tfidf, "with --data --modality text: fitted TF-IDF+PCA (default: next to the weights)");
-  app.add_option("--voxel", a->voxel, "with --data --modality lidar: quantisation step (default 0.01)");
+  app.add_option("--voxel", a->voxel_flag, "with --weights: lidar quantisation step (default: the weights' configuration, else 0.01)");
+  app.add_option("--dataset", a->dataset, "oxford (default) | nclt | kitti | kitti-bev (BEVPlace's protocol on --sequence)")
+      ->check(CLI::IsMember({"oxford", "nclt", "kitti", "kitti-bev"}))->capture_default_str();
+  app.add_option("--sequence", a->sequence, "kitti / kitti-bev: the sequence (00, 02, 05 or 06)");
+  app.add_flag("--raw-pixels", a->raw_pixels, "kitti-bev: evaluate the raw-pixel reference descriptor (4x4 block average, L2)");
   app.callback([a] { run_eval(*a); });
 }
 

@@ -5,6 +5,7 @@
 // OUT/last.train.safetensors (optimiser state, for --resume).
 #include <mssplace/core/parallel.hpp>
 #include <mssplace/data/cameras.hpp>
+#include <mssplace/train/bev.hpp>
 #include <mssplace/train/unimodal.hpp>
 #include <sstream>
 
@@ -30,10 +31,51 @@ struct Args {
   long batch = 16, limit = 128, max_batches = 0;
   bool fixed = false, no_augment = false, quiet = false;
   unsigned long long seed = 3121999;
+  // --dataset / kitti-bev (the bev modality)
+  std::string dataset = "oxford", sequences = "02,05,06";
+  mssplace::BevTrainConfig bev{};
 };
 
-void run(const Args& a) {
+std::vector<std::string> split_list(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  for (std::string c; std::getline(ss, c, ',');)
+    if (!c.empty()) out.push_back(c);
+  return out;
+}
+
+// kitti-bev: the bev recipe (BevTrainConfig's defaults unless a flag was given).
+void run_bev(const Args& a, const CLI::App& app) {
   using namespace mssplace;
+  MSSPLACE_CHECK(!app.count("--modality") || a.modality == "bev", ValueError, "train --dataset kitti-bev trains the bev ",
+                 "modality, not --modality ", a.modality);
+  if (a.threads > 0) set_num_threads(a.threads);
+  BevTrainConfig c = a.bev;
+  c.root = a.data;
+  c.sequences = split_list(a.sequences);
+  c.out_dir = a.out;
+  c.progress = !a.quiet;
+  c.seed = a.seed;
+  c.use_augment = !a.no_augment;
+  c.dynamic_batch = !a.fixed;
+  c.max_batches_per_epoch = a.max_batches;
+  if (app.count("--epochs")) c.epochs = a.epochs;
+  if (app.count("--milestones")) c.milestones = a.milestones;
+  if (app.count("--lr")) c.lr = a.lr;
+  if (app.count("--weight-decay")) c.weight_decay = a.wd;
+  if (app.count("--batch-size")) c.batch_size = a.batch;
+  if (app.count("--batch-limit")) c.batch_limit = a.limit;
+  MSSPLACE_CHECK(a.resume.empty(), ValueError, "train --dataset kitti-bev: --resume is not supported for bev yet");
+  auto r = train_bev(c);
+  std::printf("trained bev on %s (%d epochs): best held-out Recall@1 %.4f; weights %s\n", a.sequences.c_str(), r.epochs,
+              r.best_val_recall_at_1, r.best_weights.c_str());
+}
+
+void run(const Args& a, const CLI::App& app) {
+  using namespace mssplace;
+  if (a.dataset == "kitti-bev") return run_bev(a, app);
+  MSSPLACE_CHECK(a.dataset == "oxford" || a.dataset == "nclt", ValueError, "train --dataset ", a.dataset,
+                 ": training on raw KITTI scans is not available yet (use kitti-bev, oxford or nclt)");
   if (a.threads > 0) set_num_threads(a.threads);
   UnimodalConfig c;
   c.modality = parse_modality(a.modality);
@@ -54,6 +96,7 @@ void run(const Args& a) {
   c.max_batches_per_epoch = a.max_batches;
   c.progress = !a.quiet;
   c.resume = a.resume;
+  c.dataset = a.dataset;
   auto r = train_unimodal(c);
   std::printf("trained %s (%d epochs): best validation AR@1 %.4f; weights %s\n", a.modality.c_str(), r.epochs,
               r.best_val_ar_at_1, r.best_weights.c_str());
@@ -63,8 +106,8 @@ mssplace::cli::Register reg{{"train", "Train one branch (lidar, image, semantic,
                              [](CLI::App& app) {
                                auto a = std::make_shared<Args>();
                                app.add_option("--data,-d", a->data, "dataset root (train.csv, test.csv, tracks)")->required();
-                               app.add_option("--modality,-m", a->modality, "lidar | image | semantic | text")
-                                   ->check(CLI::IsMember({"lidar", "cloud", "image", "semantic", "text"}));
+                               app.add_option("--modality,-m", a->modality, "lidar | image | semantic | text | bev (kitti-bev)")
+                                   ->check(CLI::IsMember({"lidar", "cloud", "image", "semantic", "text", "bev"}));
                                app.add_option("--cameras", a->cameras, "camera set F, F+B, L+R, A or a comma list of names")
                                    ->capture_default_str();
                                app.add_option("--epochs", a->epochs, "epochs")->capture_default_str();
@@ -84,7 +127,20 @@ mssplace::cli::Register reg{{"train", "Train one branch (lidar, image, semantic,
                                app.add_option("--out,-o", a->out, "output directory")->capture_default_str();
                                app.add_option("--resume", a->resume, "continue the run saved at this prefix (e.g. OUT/last)");
                                app.add_flag("--quiet,-q", a->quiet, "no progress bars");
-                               app.callback([a] { run(*a); });
+                               app.add_option("--dataset", a->dataset, "oxford | nclt | kitti | kitti-bev")
+                                   ->check(CLI::IsMember({"oxford", "nclt", "kitti", "kitti-bev"}))->capture_default_str();
+                               app.add_option("--sequences", a->sequences, "kitti-bev: training sequences (comma list)")
+                                   ->capture_default_str();
+                               auto& b = a->bev;
+                               app.add_option("--pool", b.input.pool, "bev: average pool x pool pixel blocks first")->capture_default_str();
+                               app.add_option("--rotation", b.augment.rotation_deg, "bev: random rotation +- degrees")->capture_default_str();
+                               app.add_option("--shift", b.augment.shift_px, "bev: random shift +- pixels")->capture_default_str();
+                               app.add_option("--point-dropout", b.augment.dropout, "bev: probability of dropping a point (pixel)")->capture_default_str();
+                               app.add_option("--frame-stride", b.frame_stride, "bev: train on every k-th frame")->capture_default_str();
+                               app.add_option("--val-stride", b.val_stride, "bev: validate on every k-th held-out frame")->capture_default_str();
+                               app.add_option("--validate-every", b.validate_every, "bev: validate every k epochs")->capture_default_str();
+                               auto* self = &app;
+                               app.callback([a, self] { run(*a, *self); });
                              }}};
 
 }  // namespace

@@ -19,6 +19,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
@@ -44,6 +45,7 @@ struct TrainerOptions {
   index_t max_batches_per_epoch = 0;    ///< 0 = all
   std::string label = "train";
   int validate_every = 1;               ///< validate every k epochs (and always after the last one)
+  std::map<std::string, std::string> metadata;  ///< extra safetensors metadata of every weights file (e.g. the run's config)
 };
 
 /// One epoch's line of log.jsonl.
@@ -178,6 +180,7 @@ class Trainer {
 
   void save_weights(const std::string& path) const {
     io::SafeTensors st = io::state_dict(model_);
+    for (const auto& [k, v] : o_.metadata) st.metadata[k] = v;
     st.metadata["epoch"] = std::to_string(epoch_);
     st.metadata["format"] = "mssplace-weights";
     st.save(path);

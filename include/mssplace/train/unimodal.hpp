@@ -18,6 +18,7 @@
 
 #include "mssplace/data/augment_cloud.hpp"
 #include "mssplace/data/augment_image.hpp"
+#include "mssplace/data/nclt.hpp"
 #include "mssplace/data/oxford.hpp"
 #include "mssplace/eval/recall.hpp"
 #include "mssplace/models/image_branch.hpp"
@@ -53,6 +54,7 @@ inline const char* modality_name(Modality m) {
 struct UnimodalConfig {
   Modality modality = Modality::lidar;
   std::string root;                                ///< dataset root (train.csv, test.csv, tracks)
+  std::string dataset = "oxford";                  ///< layout of root: oxford or nclt
   std::vector<std::string> cameras{"stereo_centre"};
   std::string val_subset = "test";                 ///< split evaluated after every epoch (the reference selects on test)
   double voxel = 0.01;
@@ -220,6 +222,14 @@ inline data::PlaceDatasetOptions dataset_options(const UnimodalConfig& c, const 
   return o;
 }
 
+/// The split `subset` of the dataset at c.root in c.dataset's layout (oxford or nclt).
+inline data::PlaceDataset open_dataset(const UnimodalConfig& c, const std::string& subset) {
+  if (c.dataset == "nclt") return data::open_nclt(c.root, dataset_options(c, subset));
+  MSSPLACE_CHECK(c.dataset == "oxford", ValueError, "unknown dataset '", c.dataset, "' for ", modality_name(c.modality),
+                 " training (expected oxford or nclt)");
+  return data::open_oxford(c.root, dataset_options(c, subset), 0);
+}
+
 /// Descriptors [N, D] of every row of ds (eval mode, no augmentation, no tape).
 inline Tensor<float> describe(UnimodalModel& model, const data::PlaceDataset& ds, const std::vector<std::string>& cams,
                               index_t batch = 32) {
@@ -236,8 +246,8 @@ inline Tensor<float> describe(UnimodalModel& model, const data::PlaceDataset& ds
 
 /// Trains one branch; returns the best validation AR@1 and where the checkpoints are.
 inline UnimodalResult train_unimodal(const UnimodalConfig& c) {
-  const auto train_ds = data::open_oxford(c.root, dataset_options(c, "train"), 0);
-  const auto val_ds = data::open_oxford(c.root, dataset_options(c, c.val_subset), 0);
+  const auto train_ds = open_dataset(c, "train");
+  const auto val_ds = open_dataset(c, c.val_subset);
   Rng init(c.seed);
   UnimodalModel model(c.modality, c.cameras, c.voxel, init);
   if (c.modality == Modality::image && !c.init_weights.empty())

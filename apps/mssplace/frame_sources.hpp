@@ -1,0 +1,210 @@
+#pragma once
+// What `describe` and `eval` share: the data a command describes (a dataset of one kind
+// — oxford, nclt, kitti, kitti-bev — or a folder of raw files), the weights with the run
+// configuration they carry (io::RunConfig, metadata "mssplace.config"), and the descriptors
+// of every frame / CSV row in order. A flag that contradicts the configuration is refused
+// naming both values; weights without a configuration need --modality.
+#include <algorithm>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <mssplace/data/cameras.hpp>
+#include <mssplace/data/kitti.hpp>
+#include <mssplace/data/kitti_bev.hpp>
+#include <mssplace/io/run_config.hpp>
+#include <mssplace/io/state_dict.hpp>
+#include <mssplace/train/bev.hpp>
+#include <mssplace/train/unimodal.hpp>
+
+namespace mssplace::cli {
+
+/// Flags shared by describe and eval.
+struct SourceArgs {
+  std::string dataset = "oxford", data, sequence, split = "test";
+  std::string images, clouds, cloud_format = "kitti";
+  std::string weights, modality, cameras, tfidf;
+  std::optional<double> voxel;
+};
+
+inline const std::vector<std::string>& dataset_names() {
+  static const std::vector<std::string> v{"oxford", "nclt", "kitti", "kitti-bev"};
+  return v;
+}
+inline void check_dataset(const std::string& d) {
+  MSSPLACE_CHECK(std::find(dataset_names().begin(), dataset_names().end(), d) != dataset_names().end(), ValueError,
+                 "unknown dataset '", d, "' (expected oxford, nclt, kitti or kitti-bev)");
+}
+
+/// <root>/sequences/<seq> when it exists (the KITTI odometry download), else <root>/<seq>.
+inline std::string kitti_sequence_dir(const std::string& root, const std::string& seq) {
+  const std::string a = root + "/sequences/" + seq;
+  return std::filesystem::is_directory(a) ? a : root + "/" + seq;
+}
+
+/// Frame positions (x, y in metres) of a KITTI sequence of either kind.
+inline std::vector<Position> kitti_positions(const std::string& dataset, const std::string& root, const std::string& seq) {
+  if (dataset == "kitti-bev") return data::open_kitti_bev(root, seq).positions();
+  MSSPLACE_CHECK(dataset == "kitti", ValueError, "frame positions: dataset ", dataset, " is not a KITTI kind");
+  const std::string dir = kitti_sequence_dir(root, seq);
+  MSSPLACE_CHECK(std::filesystem::is_directory(dir), IoError, dir, ": no such KITTI sequence directory");
+  data::KittiSequence s(dir);
+  std::vector<Position> p;
+  for (index_t i = 0; i < s.size(); ++i) p.push_back({s.lidar_pose(i)(0, 3), s.lidar_pose(i)(1, 3)});
+  return p;
+}
+
+/// Weights and their configuration; the modality from the configuration or --modality (never contradicting).
+struct LoadedWeights {
+  io::SafeTensors st;
+  io::RunConfig config;
+  bool recorded = false;  ///< the file carried a configuration
+};
+
+inline LoadedWeights load_weights(const SourceArgs& a) {
+  MSSPLACE_CHECK(!a.weights.empty(), ValueError, "no --weights given");
+  LoadedWeights w;
+  w.st = io::SafeTensors::load(a.weights);
+  auto rc = io::RunConfig::read(w.st);
+  w.recorded = rc.has_value();
+  if (rc) {
+    w.config = *rc;
+  } else {
+    MSSPLACE_CHECK(!a.modality.empty(), ValueError, a.weights, ": no run configuration (", io::RunConfig::metadata_key,
+                   ") in the weights; say which model they are with --modality");
+    w.config.modality = a.modality;
+    w.config.source = a.weights;
+  }
+  const auto given = a.modality.empty() ? std::nullopt : std::optional<std::string>(a.modality);
+  w.config.modality = w.config.reconcile<std::string>("--modality", given, w.config.modality, "modality", "");
+  return w;
+}
+
+/// Every *.png / *.jpg of a folder, sorted by name.
+inline std::vector<std::string> list_files(const std::string& dir, const std::vector<std::string>& exts, const char* what) {
+  MSSPLACE_CHECK(std::filesystem::is_directory(dir), IoError, dir, ": no such directory");
+  std::vector<std::string> out;
+  for (const auto& e : std::filesystem::directory_iterator(dir))
+    if (e.is_regular_file() && std::find(exts.begin(), exts.end(), e.path().extension().string()) != exts.end())
+      out.push_back(e.path().string());
+  std::sort(out.begin(), out.end());
+  MSSPLACE_CHECK(!out.empty(), IoError, dir, ": no ", what, " files");
+  return out;
+}
+
+inline data::CloudFormat cloud_format(const std::string& f) {
+  if (f == "kitti") return data::CloudFormat::f32_xyzr;
+  if (f == "nclt") return data::CloudFormat::f32_xyz;
+  if (f == "oxford") return data::CloudFormat::f64_xyz;
+  fail<ValueError>("unknown --cloud-format '", f, "' (expected kitti, oxford or nclt)");
+}
+
+inline std::vector<std::string> camera_list(const std::string& s, data::DatasetKind k) {
+  return s.empty() ? data::camera_set("F", k) : data::camera_set(s, k);
+}
+
+/// BEV images of the source (kitti-bev sequence or --images folder), checked against the config's size.
+inline std::vector<data::Image8> bev_images(const SourceArgs& a, const io::RunConfig& rc) {
+  int w = 151, h = 151;
+  if (rc.bev.is_object() && rc.bev.contains("width") && rc.bev.contains("height"))
+    w = rc.bev["width"].get<int>(), h = rc.bev["height"].get<int>();
+  if (!a.images.empty()) {
+    std::vector<data::Image8> out;
+    for (const auto& p : list_files(a.images, {".png"}, "PNG")) out.push_back(data::read_image(p, {.channels = 1, .width = w, .height = h}));
+    return out;
+  }
+  if (!a.clouds.empty() || a.dataset == "kitti")
+    fail<ValueError>(rc.source, ": a bev model given raw clouds needs the BEV rasteriser (data/bev_raster.hpp), ",
+                     "which is not available in this build; pass BEV images (--dataset kitti-bev or --images)");
+  MSSPLACE_CHECK(a.dataset == "kitti-bev", ValueError, rc.source, ": bev weights describe BEV images, not the ", a.dataset,
+                 " dataset (use --dataset kitti-bev, --images DIR or --clouds DIR)");
+  MSSPLACE_CHECK(!a.sequence.empty(), ValueError, "--dataset kitti-bev needs --sequence");
+  return data::open_kitti_bev(a.data, a.sequence, {.width = w, .height = h}).load_all();
+}
+
+/// Descriptors [N, D] of the source, one row per frame / file / CSV row, in order.
+inline Tensor<float> describe_source(const SourceArgs& a) {
+  check_dataset(a.dataset);
+  MSSPLACE_CHECK(a.images.empty() || a.clouds.empty(), ValueError, "give --images or --clouds, not both");
+  MSSPLACE_CHECK(!a.images.empty() || !a.clouds.empty() || !a.data.empty(), ValueError,
+                 "nothing to describe: give --data (with --dataset), --images DIR or --clouds DIR");
+  LoadedWeights w = load_weights(a);
+  const io::RunConfig& rc = w.config;
+  if (rc.modality == "bev") {
+    const BevInputOptions in = bev_input_options(rc);
+    Rng rng(0);
+    BevModel<float> model(rng);
+    io::load_state_dict(model, w.st);
+    return describe_bev(model, bev_images(a, rc), in);
+  }
+  const std::vector<std::string> uni{"lidar", "cloud", "image", "semantic", "text"};
+  MSSPLACE_CHECK(std::find(uni.begin(), uni.end(), rc.modality) != uni.end(), ValueError, a.weights, ": modality '",
+                 rc.modality, "' cannot be described here (bev, lidar, image, semantic or text branch weights)");
+  const Modality m = parse_modality(rc.modality);
+  const auto kind = a.dataset == "nclt" ? data::DatasetKind::nclt : data::DatasetKind::oxford;
+  const auto cams_given = a.cameras.empty() ? std::nullopt : std::optional(camera_list(a.cameras, kind));
+  const auto cams_rec = rc.cameras.empty() ? std::nullopt : std::optional(rc.cameras);
+  const auto cams = rc.reconcile<std::vector<std::string>>("--cameras", cams_given, cams_rec, "cameras", camera_list("", kind));
+  const double voxel = rc.reconcile<double>("--voxel", a.voxel, rc.voxel, "voxel", 0.01);
+  Rng rng(0);
+  UnimodalModel model(m, cams, voxel, rng);
+  io::load_state_dict(model, w.st);
+  if (m == Modality::text)
+    model.tfidf() = text::TfidfPca::load(
+        a.tfidf.empty() ? (std::filesystem::path(a.weights).parent_path() / "tfidf.safetensors").string() : a.tfidf);
+  // Raw files or a KITTI sequence: the clouds / images one by one, in order.
+  std::vector<std::string> files;
+  data::CloudFormat fmt = data::CloudFormat::f32_xyzr;
+  if (!a.clouds.empty()) {
+    files = list_files(a.clouds, {".bin"}, "cloud (.bin)");
+    fmt = cloud_format(a.cloud_format);
+  } else if (!a.images.empty()) {
+    files = list_files(a.images, {".png", ".jpg"}, "image");
+  } else if (a.dataset == "kitti") {
+    MSSPLACE_CHECK(!a.sequence.empty(), ValueError, "--dataset kitti needs --sequence");
+    data::KittiSequence s(kitti_sequence_dir(a.data, a.sequence));
+    for (index_t i = 0; i < s.size(); ++i) files.push_back(s.scan_path(i));
+  }
+  if (!files.empty()) {
+    MSSPLACE_CHECK(m == Modality::lidar ? a.images.empty() : a.clouds.empty() && a.dataset != "kitti", ValueError,
+                   a.weights, ": ", rc.modality, " weights cannot describe ",
+                   a.clouds.empty() && a.dataset != "kitti" ? "images" : "point clouds");
+    MSSPLACE_CHECK(m != Modality::text, ValueError, "text weights describe a dataset's descriptions (use --data)");
+    return eval::compute_descriptors(static_cast<index_t>(files.size()), [&](index_t b, index_t e) {
+      std::vector<data::PlaceSample> samples;
+      for (index_t i = b; i < e; ++i) {
+        data::PlaceSample s;
+        s.index = i;
+        const std::string& f = files[static_cast<std::size_t>(i)];
+        if (m == Modality::lidar) {
+          Tensor<float> c = data::read_cloud(f, fmt);
+          if (data::cloud_fields(fmt) == 4) {  // drop reflectance
+            Tensor<float> xyz({c.dim(0), 3});
+            for (index_t k = 0; k < c.dim(0); ++k)
+              for (int j = 0; j < 3; ++j) xyz.at(k, j) = c.at(k, j);
+            c = xyz;
+          }
+          s.cloud = c;
+        } else if (m == Modality::image) {
+          s.images[cams[0]] = data::image_to_tensor(data::read_image(f, {.channels = 3}));
+        } else {
+          s.masks[cams[0]] = data::mask_to_tensor(data::read_image(f, {.channels = 1}));
+        }
+        samples.push_back(std::move(s));
+      }
+      const auto pb = data::collate(samples);
+      Context<float> ctx(Mode::eval);
+      NoGradGuard<float> ng(ctx);
+      return model.forward(ctx, pb).value().clone();
+    });
+  }
+  UnimodalConfig c;
+  c.modality = m;
+  c.root = a.data;
+  c.dataset = a.dataset;
+  c.cameras = cams;
+  return describe(model, open_dataset(c, a.split), cams);
+}
+
+}  // namespace mssplace::cli

@@ -1,0 +1,79 @@
+// The bev modality on the real sequence 06 (skipped when ../shared/data is absent): the
+// held-out split (the protocol's query range never trains), one tiny training step whose
+// checkpoint carries the run configuration, and that configuration read back.
+#include <doctest/doctest.h>
+
+#include <filesystem>
+#include <mssplace/io/state_dict.hpp>
+#include <mssplace/train/bev.hpp>
+#include <unistd.h>
+
+#include "support/testing.hpp"
+
+using namespace mssplace;
+namespace fs = std::filesystem;
+
+TEST_CASE("bev: held-out split of the training sequences") {
+  const std::string root = testing::shared_data("bevplace_kitti_bev/KITTI");
+  if (root.empty()) {
+    MESSAGE("skipped: ../shared/data/bevplace_kitti_bev/KITTI is absent");
+    return;
+  }
+  BevTrainConfig c;
+  c.root = root;
+  c.sequences = {"06"};
+  c.val_stride = 3;
+  const auto sp = bev_split(c);
+  REQUIRE(sp.val.size() == 1);
+  CHECK(sp.train.size() == 1101 - 301);
+  for (index_t f : sp.train.frame) CHECK((f < 800 || f > 1100));
+  const auto& p = sp.val_protocol[0];
+  const auto& v = sp.val[0];
+  CHECK(p.db_first == 0);
+  CHECK(v.frame[static_cast<std::size_t>(p.db_last)] == 597);
+  CHECK(v.frame[static_cast<std::size_t>(p.query_first)] == 801);
+  CHECK(p.query_last == v.size() - 1);
+  CHECK(v.frame.back() == 1098);
+  // sequences are kept apart: another sequence's positions are shifted by 1e6 per slot
+  CHECK(sp.train.positions[0].northing == doctest::Approx(1e6));
+  c.sequences = {"06", "99"};
+  CHECK_THROWS_WITH_AS(bev_split(c), doctest::Contains("99: no such sequence directory"), IoError);
+}
+
+TEST_CASE("bev: a tiny training run writes weights with the run configuration") {
+  const std::string root = testing::shared_data("bevplace_kitti_bev/KITTI");
+  if (root.empty()) {
+    MESSAGE("skipped: ../shared/data/bevplace_kitti_bev/KITTI is absent");
+    return;
+  }
+  const fs::path out = fs::temp_directory_path() / ("mssplace_bev_" + std::to_string(::getpid()));
+  BevTrainConfig c;
+  c.root = root;
+  c.sequences = {"06"};
+  c.input.pool = 4;
+  c.frame_stride = 4;
+  c.val_stride = 12;
+  c.epochs = 1;
+  c.max_batches_per_epoch = 1;
+  c.batch_size = 8;
+  c.progress = false;
+  c.out_dir = out.string();
+  const auto r = train_bev(c);
+  CHECK(r.epochs == 1);
+  CHECK(r.best_val_recall_at_1 >= 0);
+  CHECK(r.best_val_recall_at_1 <= 1);
+  const auto st = io::SafeTensors::load(r.best_weights);
+  const auto rc = io::RunConfig::read(st);
+  REQUIRE(rc.has_value());
+  CHECK(rc->modality == "bev");
+  CHECK(rc->dataset == "kitti-bev");
+  CHECK(rc->image->height == 37);
+  CHECK(bev_input_options(*rc).pool == 4);
+  Rng rng(0);
+  BevModel<float> m(rng);
+  io::load_state_dict(m, st);
+  io::RunConfig other = *rc;
+  other.modality = "semantic";
+  CHECK_THROWS_WITH_AS(bev_input_options(other), doctest::Contains("not a bev model"), IoError);
+  fs::remove_all(out);
+}
