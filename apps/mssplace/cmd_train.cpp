@@ -132,6 +132,7 @@ mssplace::cli::Register reg{{"train", "Train one branch (lidar, image, semantic,
                                app.add_option("--sequences", a->sequences, "kitti-bev: training sequences (comma list)")
                                    ->capture_default_str();
                                auto& b = a->bev;
+                               app.add_option("--head", b.head, "bev: gem | netvlad")->check(CLI::IsMember({"gem", "netvlad"}))->capture_default_str();
                                app.add_option("--pool", b.input.pool, "bev: average pool x pool pixel blocks first")->capture_default_str();
                                app.add_option("--rotation", b.augment.rotation_deg, "bev: random rotation +- degrees")->capture_default_str();
                                app.add_option("--shift", b.augment.shift_px, "bev: random shift +- pixels")->capture_default_str();

@@ -133,10 +133,11 @@ inline Tensor<float> describe_source(const SourceArgs& a) {
   const io::RunConfig& rc = w.config;
   if (rc.modality == "bev") {
     const BevInputOptions in = bev_input_options(rc);
-    Rng rng(0);
-    BevModel<float> model(rng);
-    io::load_state_dict(model, w.st);
-    return describe_bev(model, bev_images(a, rc), in);
+    const auto images = bev_images(a, rc);
+    return with_bev_model(bev_head(rc), 0, [&](auto& model) {
+      io::load_state_dict(model, w.st);
+      return describe_bev(model, images, in);
+    });
   }
   const std::vector<std::string> uni{"lidar", "cloud", "image", "semantic", "text"};
   MSSPLACE_CHECK(std::find(uni.begin(), uni.end(), rc.modality) != uni.end(), ValueError, a.weights, ": modality '",

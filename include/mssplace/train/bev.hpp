@@ -17,9 +17,11 @@
 
 #include "mssplace/data/augment_bev.hpp"
 #include "mssplace/data/kitti_bev.hpp"
+#include "mssplace/data/kitti_bev_polar.hpp"
 #include "mssplace/eval/frame_protocol.hpp"
 #include "mssplace/eval/recall.hpp"
 #include "mssplace/io/run_config.hpp"
+#include "mssplace/layers/netvlad.hpp"
 #include "mssplace/models/image_branch.hpp"
 #include "mssplace/optim/adam.hpp"
 #include "mssplace/train/trainer.hpp"
@@ -37,6 +39,26 @@ struct BevModel : ImageBranch<ResNet18FPN<1, 256, T>, GeM<T>, Add<T>> {
   static constexpr index_t dim = 256;
 };
 
+/// The same trunk with a NetVLAD head (32 clusters, OPR's projection back to 256).
+template <class T = float>
+struct BevNetVladModel : ImageBranch<ResNet18FPN<1, 256, T>, NetVLAD<256, 32, T>, Add<T>> {
+  using ImageBranch<ResNet18FPN<1, 256, T>, NetVLAD<256, 32, T>, Add<T>>::ImageBranch;
+  static constexpr index_t dim = 256;
+};
+
+/// Calls f(model) with a fresh BEV model of the named head ("gem" or "netvlad").
+template <class F>
+decltype(auto) with_bev_model(const std::string& head, std::uint64_t seed, F&& f) {
+  Rng rng(seed);
+  if (head == "netvlad") {
+    BevNetVladModel<float> m(rng);
+    return f(m);
+  }
+  MSSPLACE_CHECK(head == "gem", ValueError, "unknown bev head '", head, "' (expected gem or netvlad)");
+  BevModel<float> m(rng);
+  return f(m);
+}
+
 /// The frames of some sequences in memory, with positions kept apart between sequences.
 struct BevFrames {
   std::vector<data::Image8> images;
@@ -47,8 +69,15 @@ struct BevFrames {
 };
 
 struct BevInputOptions {
-  int pool = 1;  ///< average pool x pool pixel blocks before the network (1 = full resolution)
+  int pool = 1;                        ///< average pool x pool pixel blocks before the network (1 = full resolution)
+  int polar_rings = 0, polar_sectors = 0;  ///< > 0: resample to rings x sectors about the centre instead (pool unused)
+  bool polar() const { return polar_rings > 0 && polar_sectors > 0; }
 };
+
+/// One BEV image as the network's input [1, h, w].
+inline Tensor<float> bev_input(const data::Image8& img, const BevInputOptions& in) {
+  return in.polar() ? data::bev_to_polar(img, in.polar_rings, in.polar_sectors) : data::bev_to_tensor(img, in.pool);
+}
 
 /// [B, 1, H, W] of the chosen frames (augmented when aug is given).
 inline Tensor<float> bev_batch(const std::vector<data::Image8>& images, const std::vector<index_t>& rows,
@@ -58,7 +87,7 @@ inline Tensor<float> bev_batch(const std::vector<data::Image8>& images, const st
   for (index_t r : rows) {
     data::Image8 img = images.at(static_cast<std::size_t>(r));
     if (aug && rng) data::augment_bev(img, *rng, *aug);
-    ts.push_back(data::bev_to_tensor(img, in.pool));
+    ts.push_back(bev_input(img, in));
   }
   const index_t H = ts[0].dim(1), W = ts[0].dim(2), n = H * W;
   auto out = Tensor<float>::empty({static_cast<index_t>(rows.size()), 1, H, W});
@@ -87,6 +116,7 @@ struct BevTrainConfig {
   BevInputOptions input{};
   data::BevAugmentOptions augment{};
   bool use_augment = true;
+  std::string head = "gem";                           ///< gem | netvlad
   int epochs = 6;
   std::vector<int> milestones{4};
   double lr = 1e-3, weight_decay = 1e-4;
@@ -171,14 +201,16 @@ struct BevTrainResult {
 inline io::RunConfig bev_run_config(const BevTrainConfig& c, int width = 151, int height = 151) {
   io::RunConfig rc;
   rc.modality = "bev";
-  rc.image = io::ImageConfig{height / c.input.pool, width / c.input.pool, {0.0}, {1.0}};
+  const bool polar = c.input.polar();
+  rc.image = io::ImageConfig{polar ? c.input.polar_rings : height / c.input.pool,
+                             polar ? c.input.polar_sectors : width / c.input.pool, {0.0}, {1.0}};
   rc.bev = {{"source", "bevplace-density-png"}, {"width", width}, {"height", height}, {"pool", c.input.pool},
-            {"scale", "pixel/255"}};
+            {"polar_rings", c.input.polar_rings}, {"polar_sectors", c.input.polar_sectors}, {"scale", "pixel/255"}};
   rc.dataset = "kitti-bev";
   std::string seqs;
   for (const auto& s : c.sequences) seqs += (seqs.empty() ? "" : ",") + s;
   rc.protocol = "bevplace (positives < 5 m); model selection on the held-out query ranges of " + seqs;
-  rc.extra = {{"head", "gem"}, {"sequences", c.sequences}};
+  rc.extra = {{"head", c.head}, {"sequences", c.sequences}};
   return rc;
 }
 
@@ -192,15 +224,26 @@ inline BevInputOptions bev_input_options(const io::RunConfig& rc) {
                    ": mssplace.config key 'bev.pool' must be a positive integer, got ", rc.bev["pool"].dump());
     in.pool = rc.bev["pool"].get<int>();
   }
+  for (auto [key, field] : {std::pair{"polar_rings", &in.polar_rings}, std::pair{"polar_sectors", &in.polar_sectors}})
+    if (rc.bev.is_object() && rc.bev.contains(key)) {
+      MSSPLACE_CHECK(rc.bev[key].is_number_integer() && rc.bev[key].get<int>() >= 0, IoError, rc.source,
+                     ": mssplace.config key 'bev.", key, "' must be a non-negative integer, got ", rc.bev[key].dump());
+      *field = rc.bev[key].get<int>();
+    }
   return in;
 }
 
-/// Trains a BEV model (BevModel unless another is given) on the named sequences.
-template <class Model = BevModel<float>>
-BevTrainResult train_bev(const BevTrainConfig& c) {
+/// The head a BEV run configuration names (extra.head; "gem" when not recorded).
+inline std::string bev_head(const io::RunConfig& rc) {
+  if (!rc.extra.is_object() || !rc.extra.contains("head")) return "gem";
+  MSSPLACE_CHECK(rc.extra["head"].is_string(), IoError, rc.source, ": mssplace.config key 'extra.head' must be a string");
+  return rc.extra["head"].get<std::string>();
+}
+
+/// Trains `model` (a BEV branch) on the named sequences of c.
+template <class Model>
+BevTrainResult train_bev_model(const BevTrainConfig& c, Model& model) {
   const BevSplit sp = bev_split(c);
-  Rng init(c.seed);
-  Model model(init);
   optim::Adam<float> adam(model, {.lr = c.lr, .weight_decay = c.weight_decay});
   TrainingHooks<Tensor<float>> hooks;
   hooks.load = [&](const std::vector<index_t>& rows, Rng& rng) {
@@ -237,6 +280,11 @@ BevTrainResult train_bev(const BevTrainConfig& c) {
   }
   if (!c.out_dir.empty()) r.best_weights = c.out_dir + "/best.safetensors", r.last_weights = c.out_dir + "/last.safetensors";
   return r;
+}
+
+/// Trains the BEV model of c.head on the named sequences.
+inline BevTrainResult train_bev(const BevTrainConfig& c) {
+  return with_bev_model(c.head, c.seed, [&](auto& m) { return train_bev_model(c, m); });
 }
 
 }  // namespace mssplace
