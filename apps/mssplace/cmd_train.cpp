@@ -134,6 +134,8 @@ mssplace::cli::Register reg{{"train", "Train one branch (lidar, image, semantic,
                                auto& b = a->bev;
                                app.add_option("--head", b.head, "bev: gem | netvlad")->check(CLI::IsMember({"gem", "netvlad"}))->capture_default_str();
                                app.add_option("--pool", b.input.pool, "bev: average pool x pool pixel blocks first")->capture_default_str();
+                               app.add_option("--polar-rings", b.input.polar_rings, "bev: polar input rings (0 = Cartesian, then --pool)")->capture_default_str();
+                               app.add_option("--polar-sectors", b.input.polar_sectors, "bev: polar input sectors")->capture_default_str();
                                app.add_option("--rotation", b.augment.rotation_deg, "bev: random rotation +- degrees")->capture_default_str();
                                app.add_option("--shift", b.augment.shift_px, "bev: random shift +- pixels")->capture_default_str();
                                app.add_option("--point-dropout", b.augment.dropout, "bev: probability of dropping a point (pixel)")->capture_default_str();

@@ -71,7 +71,7 @@ fs::path bev_weights(bool with_config) {
   BevModel<float> m(rng);
   io::SafeTensors st = io::state_dict(m);
   BevTrainConfig c;
-  c.input.pool = 8;
+  c.input = {.pool = 8};  // Cartesian, 18 x 18
   if (with_config) bev_run_config(c).write(st);
   st.save(w.string());
   return w;

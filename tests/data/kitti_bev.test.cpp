@@ -86,9 +86,8 @@ TEST_CASE("kitti_bev: a small valid layout and bad layouts") {
   CHECK(error_of([&] { data::open_kitti_bev(s.p.string(), "short_pose"); }).find("3 images but") != std::string::npos);
   make_sequence(s.p, "missing_img", 2, 3);
   CHECK(error_of([&] { data::open_kitti_bev(s.p.string(), "missing_img"); }).find("000002.png: missing image") != std::string::npos);
-  make_sequence(s.p, "bad_line", 2, 2);
+  make_sequence(s.p, "bad_line", 3, 2);
   { std::ofstream f(s.p / "bad_line" / "pose.txt", std::ios::app); f << "1 2 3\n"; }
-  make_sequence(s.p, "bad_line", 3, 0);  // a third image, poses unchanged
   CHECK(error_of([&] { data::open_kitti_bev(s.p.string(), "bad_line"); }).find("line 3 has 3 numbers, expected 12") != std::string::npos);
   fs::create_directories(s.p / "no_pose" / "imgs");
   CHECK(error_of([&] { data::open_kitti_bev(s.p.string(), "no_pose"); }).find("pose.txt: missing pose file") != std::string::npos);

@@ -23,6 +23,7 @@ TEST_CASE("bev: held-out split of the training sequences") {
   c.root = root;
   c.sequences = {"06"};
   c.val_stride = 3;
+  c.frame_stride = 1;
   const auto sp = bev_split(c);
   REQUIRE(sp.val.size() == 1);
   CHECK(sp.train.size() == 1101 - 301);
@@ -50,7 +51,7 @@ TEST_CASE("bev: a tiny training run writes weights with the run configuration") 
   BevTrainConfig c;
   c.root = root;
   c.sequences = {"06"};
-  c.input.pool = 4;
+  c.input = {.pool = 1, .polar_rings = 12, .polar_sectors = 32};
   c.frame_stride = 4;
   c.val_stride = 12;
   c.epochs = 1;
@@ -67,8 +68,10 @@ TEST_CASE("bev: a tiny training run writes weights with the run configuration") 
   REQUIRE(rc.has_value());
   CHECK(rc->modality == "bev");
   CHECK(rc->dataset == "kitti-bev");
-  CHECK(rc->image->height == 37);
-  CHECK(bev_input_options(*rc).pool == 4);
+  CHECK(rc->image->height == 12);
+  CHECK(rc->image->width == 32);
+  CHECK(bev_input_options(*rc).polar_rings == 12);
+  CHECK(bev_input_options(*rc).polar_sectors == 32);
   Rng rng(0);
   BevModel<float> m(rng);
   io::load_state_dict(m, st);

@@ -112,8 +112,8 @@ struct BevTrainConfig {
   std::string root;                                   ///< kitti-bev root (<root>/<seq>/imgs, pose.txt)
   std::vector<std::string> sequences{"02", "05", "06"};
   bool hold_out_queries = true;                       ///< leave each sequence's protocol queries out for validation
-  index_t val_stride = 2;                             ///< validation uses every k-th frame (speed; 1 = all)
-  BevInputOptions input{};
+  index_t val_stride = 3;                             ///< validation uses every k-th frame (speed; 1 = all)
+  BevInputOptions input{.pool = 2, .polar_rings = 48, .polar_sectors = 128};  ///< polar: heading-invariant (docs/real-data.md)
   data::BevAugmentOptions augment{};
   bool use_augment = true;
   std::string head = "gem";                           ///< gem | netvlad
@@ -122,7 +122,7 @@ struct BevTrainConfig {
   double lr = 1e-3, weight_decay = 1e-4;
   index_t batch_size = 16, batch_limit = 64;
   bool dynamic_batch = true;
-  index_t frame_stride = 1;                           ///< train on every k-th frame (1 = all)
+  index_t frame_stride = 2;                           ///< train on every k-th frame (1 = all; frames are ~1 m apart)
   std::uint64_t seed = 3121999;
   std::string out_dir;
   index_t max_batches_per_epoch = 0;
