@@ -13,9 +13,9 @@
 
 namespace {
 
-std::vector<std::string> parse_cameras(const std::string& s) {
+std::vector<std::string> parse_cameras(const std::string& s, mssplace::data::DatasetKind kind) {
   using namespace mssplace;
-  if (s == "F" || s == "F+B" || s == "L+R" || s == "A") return data::camera_set(s, data::DatasetKind::oxford);
+  if (s == "F" || s == "F+B" || s == "L+R" || s == "A") return data::camera_set(s, kind);
   std::vector<std::string> out;
   std::stringstream ss(s);
   for (std::string c; std::getline(ss, c, ',');)
@@ -80,7 +80,7 @@ void run(const Args& a, const CLI::App& app) {
   UnimodalConfig c;
   c.modality = parse_modality(a.modality);
   c.root = a.data;
-  c.cameras = parse_cameras(a.cameras);
+  c.cameras = parse_cameras(a.cameras, a.dataset == "nclt" ? data::DatasetKind::nclt : data::DatasetKind::oxford);
   c.val_subset = a.val;
   c.voxel = a.voxel;
   c.epochs = a.epochs;
