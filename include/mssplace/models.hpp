@@ -3,6 +3,7 @@
 #include "mssplace/models/image_branch.hpp"
 #include "mssplace/models/late_fusion.hpp"
 #include "mssplace/models/mssplace.hpp"
+#include "mssplace/models/raw_pixels.hpp"
 #include "mssplace/models/resnet.hpp"
 #include "mssplace/models/text_infer.hpp"
 #include "mssplace/models/text_model.hpp"

@@ -7,6 +7,7 @@
 #include "mssplace/mining/miner_concept.hpp"
 #include "mssplace/train/batch_sampler.hpp"
 #include "mssplace/train/batch_size.hpp"
+#include "mssplace/train/bev.hpp"
 #include "mssplace/train/neighbours.hpp"
 #include "mssplace/train/optimizer_concept.hpp"
 #include "mssplace/train/trainer.hpp"

@@ -6,6 +6,7 @@
 //   point dropout: every non-zero pixel is zeroed with probability dropout (a scan's points
 //     vary between visits: occlusions, moving objects, range).
 // Rotation and shift are one bilinear warp, out(p) = in(R^-1 (p - c - t) + c), zero outside.
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 

@@ -7,6 +7,7 @@
 // positive (Recall@N, N = 1, 5, 10, 20).
 //   00: 0..2999 / 3200..4540   02: 0..3399 / 3600..4660   05: 0..999 / 1200..2750   06: 0..599 / 800..1100
 // (inclusive ranges, database / queries). Used for both KITTI kinds (BEV images and raw scans).
+#include <algorithm>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
