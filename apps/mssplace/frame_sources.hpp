@@ -5,11 +5,14 @@
 // of every frame / CSV row in order. A flag that contradicts the configuration is refused
 // naming both values; weights without a configuration need --modality.
 #include <algorithm>
+#include <exception>
 #include <filesystem>
 #include <optional>
 #include <string>
 #include <vector>
 
+#include <mssplace/core/parallel.hpp>
+#include <mssplace/data/bev_raster.hpp>
 #include <mssplace/data/cameras.hpp>
 #include <mssplace/data/kitti.hpp>
 #include <mssplace/data/kitti_bev.hpp>
@@ -104,6 +107,40 @@ inline std::vector<std::string> camera_list(const std::string& s, data::DatasetK
   return s.empty() ? data::camera_set("F", k) : data::camera_set(s, k);
 }
 
+/// Raw scans (--clouds DIR or a KITTI odometry sequence) rasterised to BEV images with the
+/// rasteriser parameters the weights were trained with (config bev.raster; BEVPlace's defaults
+/// when absent), in file order. Parallel over scans; the first error is rethrown.
+inline std::vector<data::Image8> rasterised_clouds(const SourceArgs& a, const io::RunConfig& rc, int w, int h) {
+  const data::BevRasterOptions ro = rc.bev.is_object() && rc.bev.contains("raster")
+                                        ? data::bev_options_from_json(rc.bev["raster"], rc.source)
+                                        : data::BevRasterOptions{};
+  MSSPLACE_CHECK(ro.side() == w && ro.side() == h, ValueError, rc.source, ": the rasteriser gives ", ro.side(), "x",
+                 ro.side(), " images but the model was trained on ", w, "x", h);
+  std::vector<std::string> files;
+  data::CloudFormat fmt = data::CloudFormat::f32_xyzr;
+  if (!a.clouds.empty()) {
+    files = list_files(a.clouds, {".bin"}, "cloud (.bin)");
+    fmt = cloud_format(a.cloud_format);
+  } else {
+    MSSPLACE_CHECK(!a.sequence.empty(), ValueError, "--dataset kitti needs --sequence");
+    data::KittiSequence s(kitti_sequence_dir(a.data, a.sequence));
+    for (index_t i = 0; i < s.size(); ++i) files.push_back(s.scan_path(i));
+  }
+  std::vector<data::Image8> out(files.size());
+  std::vector<std::exception_ptr> err(files.size());
+  parallel_for(0, static_cast<std::int64_t>(files.size()), [&](std::int64_t i) {
+    const auto k = static_cast<std::size_t>(i);
+    try {
+      out[k] = data::rasterise_bev(data::read_cloud(files[k], fmt), ro);
+    } catch (...) {
+      err[k] = std::current_exception();
+    }
+  });
+  for (const auto& e : err)
+    if (e) std::rethrow_exception(e);
+  return out;
+}
+
 /// BEV images of the source (kitti-bev sequence or --images folder), checked against the config's size.
 inline std::vector<data::Image8> bev_images(const SourceArgs& a, const io::RunConfig& rc) {
   int w = 151, h = 151;
@@ -114,9 +151,7 @@ inline std::vector<data::Image8> bev_images(const SourceArgs& a, const io::RunCo
     for (const auto& p : list_files(a.images, {".png"}, "PNG")) out.push_back(data::read_image(p, {.channels = 1, .width = w, .height = h}));
     return out;
   }
-  if (!a.clouds.empty() || a.dataset == "kitti")
-    fail<ValueError>(rc.source, ": a bev model given raw clouds needs the BEV rasteriser (data/bev_raster.hpp), ",
-                     "which is not available in this build; pass BEV images (--dataset kitti-bev or --images)");
+  if (!a.clouds.empty() || a.dataset == "kitti") return rasterised_clouds(a, rc, w, h);
   MSSPLACE_CHECK(a.dataset == "kitti-bev", ValueError, rc.source, ": bev weights describe BEV images, not the ", a.dataset,
                  " dataset (use --dataset kitti-bev, --images DIR or --clouds DIR)");
   MSSPLACE_CHECK(!a.sequence.empty(), ValueError, "--dataset kitti-bev needs --sequence");

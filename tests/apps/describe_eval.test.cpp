@@ -9,6 +9,8 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <mssplace/data/bev_raster.hpp>
+#include <mssplace/data/cloud_io.hpp>
 #include <mssplace/io/safetensors.hpp>
 #include <mssplace/io/state_dict.hpp>
 #include <mssplace/models/raw_pixels.hpp>
@@ -152,8 +154,34 @@ TEST_CASE("describe: raw BEV image files with the weights' configuration, and re
   CHECK(r.rc != 0);
   CHECK(r.log.find("no run configuration") != std::string::npos);
   r = cli("describe --clouds " + q(imgs) + " --weights " + q(w) + " --output " + q(never));
+  CHECK(r.rc != 0);  // a folder without .bin files
+  CHECK(!fs::exists(never));
+}
+
+TEST_CASE("describe: a bev model given raw Velodyne scans rasterises them first") {
+  const std::string scans = testing::shared_data("overlaptransformer_kitti00_scans/demo/scans");
+  if (scans.empty()) {
+    MESSAGE("skipped: ../shared/data/overlaptransformer_kitti00_scans is absent");
+    return;
+  }
+  const fs::path w = bev_weights(true), out = scratch() / "clouds.safetensors";
+  auto r = cli("describe --clouds " + q(scans) + " --cloud-format kitti --weights " + q(w) + " --output " + q(out));
+  REQUIRE_MESSAGE(r.rc == 0, r.log);
+  const auto d = io::SafeTensors::load(out.string()).get<float>("descriptors");
+  CHECK(d.shape() == Shape{3, 256});
+  std::vector<data::Image8> bev;  // file order: 000000, 000005, 000015
+  for (const char* f : {"000000", "000005", "000015"})
+    bev.push_back(data::rasterise_bev(data::read_cloud(scans + "/" + f + ".bin", data::CloudFormat::f32_xyzr)));
+  Rng rng(5);
+  BevModel<float> m(rng);
+  CHECK(testing::max_rel_diff(d, describe_bev(m, bev, {.pool = 8}), 1e-5) < 1e-4);
+  // a cloud file whose size is not a whole number of records: refused naming it, nothing written
+  const fs::path bad = scratch() / "bad_clouds", never = scratch() / "never_c.safetensors";
+  fs::create_directories(bad);
+  std::ofstream(bad / "000000.bin", std::ios::binary) << "0123456789";
+  r = cli("describe --clouds " + q(bad) + " --cloud-format kitti --weights " + q(w) + " --output " + q(never));
   CHECK(r.rc != 0);
-  CHECK(r.log.find("rasteriser") != std::string::npos);
+  CHECK(r.log.find("000000.bin") != std::string::npos);
   CHECK(!fs::exists(never));
 }
 

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "mssplace/data/augment_bev.hpp"
+#include "mssplace/data/bev_raster.hpp"
 #include "mssplace/data/kitti_bev.hpp"
 #include "mssplace/data/kitti_bev_polar.hpp"
 #include "mssplace/eval/frame_protocol.hpp"
@@ -205,7 +206,8 @@ inline io::RunConfig bev_run_config(const BevTrainConfig& c, int width = 151, in
   rc.image = io::ImageConfig{polar ? c.input.polar_rings : height / c.input.pool,
                              polar ? c.input.polar_sectors : width / c.input.pool, {0.0}, {1.0}};
   rc.bev = {{"source", "bevplace-density-png"}, {"width", width}, {"height", height}, {"pool", c.input.pool},
-            {"polar_rings", c.input.polar_rings}, {"polar_sectors", c.input.polar_sectors}, {"scale", "pixel/255"}};
+            {"polar_rings", c.input.polar_rings}, {"polar_sectors", c.input.polar_sectors}, {"scale", "pixel/255"},
+            {"raster", data::bev_options_to_json(data::BevRasterOptions{})}};  // for raw scans (describe --clouds)
   rc.dataset = "kitti-bev";
   std::string seqs;
   for (const auto& s : c.sequences) seqs += (seqs.empty() ? "" : ",") + s;
