@@ -48,6 +48,25 @@ if(MSSPLACE_USE_OPENBLAS)
   endif()
 endif()
 
+# Data-parallel training (train/mpi_collective.hpp, `mpirun -np N mssplace train`):
+# Open MPI (Debian libopenmpi-dev, openmpi-bin). Optional: without it the
+# library, the CLI and the tests build and run in one process. Our own targets
+# opt in by linking mssplace_mpi; a consumer links MPI::MPI_CXX and defines
+# MSSPLACE_HAS_MPI itself.
+option(MSSPLACE_WITH_MPI "Data-parallel training over MPI when MPI is found" ON)
+if(MSSPLACE_WITH_MPI)
+  set(MPI_CXX_SKIP_MPICXX ON)  # the C API only (no deprecated C++ bindings)
+  find_package(MPI COMPONENTS CXX)
+  if(MPI_CXX_FOUND)
+    add_library(mssplace_mpi INTERFACE)
+    target_link_libraries(mssplace_mpi INTERFACE MPI::MPI_CXX)
+    target_compile_definitions(mssplace_mpi INTERFACE MSSPLACE_HAS_MPI=1)
+    message(STATUS "mssplace: data-parallel training over MPI (${MPIEXEC_EXECUTABLE})")
+  else()
+    message(STATUS "mssplace: MPI not found, one-process training only (apt-get install libopenmpi-dev openmpi-bin)")
+  endif()
+endif()
+
 install(TARGETS mssplace EXPORT mssplaceTargets)
 install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(EXPORT mssplaceTargets NAMESPACE mssplace::

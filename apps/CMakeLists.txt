@@ -8,5 +8,8 @@ set_target_properties(mssplace_cli PROPERTIES OUTPUT_NAME mssplace RUNTIME_OUTPU
 target_link_libraries(mssplace_cli PRIVATE mssplace mssplace_warnings mssplace_native CLI11::CLI11)
 target_include_directories(mssplace_cli PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/mssplace)
 target_compile_options(mssplace_cli PRIVATE -O2)
+if(TARGET mssplace_mpi)
+  target_link_libraries(mssplace_cli PRIVATE mssplace_mpi)
+endif()
 include(GNUInstallDirs)
 install(TARGETS mssplace_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

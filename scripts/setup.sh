@@ -6,7 +6,7 @@
 set -euo pipefail
 PKGS=(g++ cmake make pkg-config libeigen3-dev nlohmann-json3-dev doctest-dev libbenchmark-dev
       libstb-dev libcli11-dev libnanoflann-dev libhnswlib-dev libopenblas-dev
-      libopenblas-openmp-dev)
+      libopenblas-openmp-dev libopenmpi-dev openmpi-bin)
 if [[ "${1:-}" == "--dev" ]]; then
   PKGS+=(python3-torch python3-torchvision python3-sklearn python3-numpy)
 fi

@@ -51,6 +51,9 @@ endforeach()
 add_library(mssplace_header_check OBJECT ${_hdr_srcs})
 target_link_libraries(mssplace_header_check PRIVATE mssplace mssplace_warnings)
 target_compile_options(mssplace_header_check PRIVATE -O0 -fsyntax-only)
+if(TARGET mssplace_mpi)  # train/mpi_collective.hpp is empty without MPI
+  target_link_libraries(mssplace_header_check PRIVATE mssplace_mpi)
+endif()
 
 add_executable(mssplace_odr_check support/odr_a.cpp support/odr_b.cpp)
 target_link_libraries(mssplace_odr_check PRIVATE mssplace mssplace_warnings)
@@ -88,4 +91,8 @@ set_tests_properties(install/find_package install/add_subdirectory PROPERTIES TI
 if(TARGET test_apps)
   target_compile_definitions(test_apps PRIVATE MSSPLACE_CLI="$<TARGET_FILE:mssplace_cli>")
   add_dependencies(test_apps mssplace_cli)
+  # the mpirun cases of tests/apps/train_mpi.test.cpp exist only when MPI is found
+  if(TARGET mssplace_mpi AND MPIEXEC_EXECUTABLE)
+    target_compile_definitions(test_apps PRIVATE MSSPLACE_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+  endif()
 endif()

@@ -2,11 +2,17 @@
 // on a dataset in the OpenPlaceRecognition Oxford layout, writing
 // OUT/log.jsonl (one JSON object per epoch), OUT/best.safetensors and
 // OUT/last.safetensors (weights loadable by `mssplace infer`), and
-// OUT/last.train.safetensors (optimiser state, for --resume).
+// OUT/last.train.safetensors (weights, optimiser state and run position, for
+// --resume). Under `mpirun -np N` (built with MSSPLACE_WITH_MPI) the N processes
+// train one data-parallel run (docs/distributed.md).
 #include <mssplace/core/parallel.hpp>
 #include <mssplace/data/cameras.hpp>
+#include <mssplace/train/mpi_collective.hpp>
 #include <mssplace/train/unimodal.hpp>
+#include <cstdlib>
+#include <iostream>
 #include <sstream>
+#include <thread>
 
 #include "command.hpp"
 
@@ -30,9 +36,10 @@ struct Args {
   long batch = 16, limit = 128, max_batches = 0;
   bool fixed = false, no_augment = false, quiet = false;
   unsigned long long seed = 3121999;
+  long chunk = 64, checkpoint_every = 0;  // 64: docs/distributed.md, memory model
 };
 
-void run(const Args& a) {
+void train(const Args& a, mssplace::Collective* comm) {
   using namespace mssplace;
   if (a.threads > 0) set_num_threads(a.threads);
   UnimodalConfig c;
@@ -54,9 +61,39 @@ void run(const Args& a) {
   c.max_batches_per_epoch = a.max_batches;
   c.progress = !a.quiet;
   c.resume = a.resume;
+  c.chunk = a.chunk;
+  c.checkpoint_every = a.checkpoint_every;
+  c.collective = comm;
+  c.progress = c.progress && (!comm || comm->rank() == 0);
   auto r = train_unimodal(c);
+  if (comm && comm->rank() != 0) return;
   std::printf("trained %s (%d epochs): best validation AR@1 %.4f; weights %s\n", a.modality.c_str(), r.epochs,
               r.best_val_ar_at_1, r.best_weights.c_str());
+}
+
+// Under mpirun (Open MPI sets OMPI_COMM_WORLD_SIZE) each process is a rank of
+// one data-parallel run; an error on any rank is printed with the rank and ends
+// every rank (MPI_Abort), so no rank waits in a collective forever.
+void run(const Args& a) {
+#ifdef MSSPLACE_HAS_MPI
+  if (std::getenv("OMPI_COMM_WORLD_SIZE") || std::getenv("PMIX_RANK")) {
+    static int argc = 0;
+    static char** argv = nullptr;
+    mssplace::MpiSession session(&argc, &argv);
+    mssplace::MpiCollective comm;
+    if (comm.size() > 1) {
+      try {
+        train(a, &comm);
+      } catch (const std::exception& e) {
+        std::cerr << "mssplace train: rank " << comm.rank() << " of " << comm.size() << " failed: " << e.what() << std::endl;
+        std::this_thread::sleep_for(std::chrono::seconds(1));  // lets ranks that failed the same way say so too
+        comm.abort(1);
+      }
+      return;
+    }
+  }
+#endif
+  train(a, nullptr);
 }
 
 mssplace::cli::Register reg{{"train", "Train one branch (lidar, image, semantic, text) with the MSSPlace recipe",
@@ -84,6 +121,13 @@ mssplace::cli::Register reg{{"train", "Train one branch (lidar, image, semantic,
                                app.add_option("--out,-o", a->out, "output directory")->capture_default_str();
                                app.add_option("--resume", a->resume, "continue the run saved at this prefix (e.g. OUT/last)");
                                app.add_flag("--quiet,-q", a->quiet, "no progress bars");
+                               app.add_option("--chunk", a->chunk,
+                                              "multi-stage step when a batch (or a rank's slice) exceeds this many samples; "
+                                              "bounds memory (0 = never)")
+                                   ->capture_default_str();
+                               app.add_option("--checkpoint-every", a->checkpoint_every,
+                                              "also checkpoint OUT/last every STEPS batches, for --resume mid-epoch (0 = epoch ends only)")
+                                   ->capture_default_str();
                                app.callback([a] { run(*a); });
                              }}};
 

@@ -8,11 +8,16 @@
 //
 // Determinism and resume: every random draw of epoch e (the sampler's shuffle,
 // augmentations, dropout) comes from generators seeded by (seed, e, batch), so
-// the run state between epochs is exactly: weights, optimiser moments, batch
-// size, best AR@1 and the epoch number. Those are what a checkpoint holds
-// (OUT/last.safetensors: weights with PyTorch names, loadable by
-// `mssplace infer`; OUT/last.train.safetensors: optimiser state + metadata),
-// and resuming continues the same run bit for bit.
+// the run state is exactly: weights, optimiser moments, batch size, best AR@1,
+// the epoch number and the batches done in the epoch in progress (with the
+// epoch's partial sums). Those are what a checkpoint holds (train/checkpoint.hpp:
+// one atomic file; written after every epoch and every `checkpoint_every`
+// batches), and resuming continues the same run bit for bit.
+//
+// Large batches and several processes: when the batch exceeds `chunk`, or the
+// run has several ranks (`collective`), the step is the multi-stage step
+// (train/multistage_step.hpp); otherwise the whole batch goes on one tape.
+// Only rank 0 writes logs and checkpoints and shows progress.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -29,6 +34,9 @@
 #include "mssplace/mining/miner_concept.hpp"
 #include "mssplace/train/batch_sampler.hpp"
 #include "mssplace/train/batch_size.hpp"
+#include "mssplace/train/checkpoint.hpp"
+#include "mssplace/train/collective.hpp"
+#include "mssplace/train/multistage_step.hpp"
 #include "mssplace/train/optimizer_concept.hpp"
 #include "mssplace/util/progress.hpp"
 
@@ -44,6 +52,10 @@ struct TrainerOptions {
   index_t max_batches_per_epoch = 0;    ///< 0 = all
   std::string label = "train";
   int validate_every = 1;               ///< validate every k epochs (and always after the last one)
+  index_t chunk = 0;                    ///< multi-stage step when the batch (or a rank's slice) exceeds this (0 = never)
+  index_t checkpoint_every = 0;         ///< also checkpoint after every k batches of an epoch (0 = epoch ends only)
+  Collective* collective = nullptr;     ///< the ranks of a data-parallel run (nullptr: one process)
+  std::uint64_t run_hash = 0;           ///< hash of the configuration and data; must agree on every rank
 };
 
 /// One epoch's line of log.jsonl.
@@ -60,13 +72,16 @@ struct EpochLog {
 };
 
 /// What the trainer needs from the task: how to load a batch (with the
-/// augmentations of the train split, drawing from `rng`) and how to compute its
-/// descriptors [B, D] with the model.
-template <class Batch>
+/// augmentations of the train split, drawing from `rng`), how to compute its
+/// descriptors [B, D] with the model and how to take rows of it. With several
+/// ranks, validate() is called on every rank at the same time (it may shard).
+template <class Batch, class T = float>
 struct TrainingHooks {
   std::function<Batch(const std::vector<index_t>& rows, Rng& rng)> load;
-  std::function<Var<float>(Context<float>& ctx, const Batch& batch)> forward;
+  std::function<Var<T>(Context<T>& ctx, const Batch& batch)> forward;
   std::function<double()> validate;  ///< AR@1 in [0, 1] of the current model (eval mode); may be empty
+  /// Rows [begin, end) of a loaded batch: needed by the multi-stage step (chunks, ranks); may be empty otherwise.
+  std::function<Batch(const Batch& batch, index_t begin, index_t end)> slice;
 };
 
 template <class Model, Optimizer Opt, BatchSizePolicy BS = DynamicBatchSize, Miner MinerT = BatchHardMiner,
@@ -74,103 +89,98 @@ template <class Model, Optimizer Opt, BatchSizePolicy BS = DynamicBatchSize, Min
 class Trainer {
  public:
   Trainer(Model& model, Opt& opt, BS bs = {}, MinerT miner = {}, Loss loss = {}, TrainerOptions o = {})
-      : model_(model), opt_(opt), bs_policy_(bs), miner_(miner), loss_(loss), o_(o), base_lr_(opt.lr()) {
-    batch_size_ = bs_policy_.initial();
+      : model_(model), opt_(opt), bs_policy_(bs), miner_(miner), loss_(loss), o_(o) {
+    pos_.base_lr = opt.lr();
+    pos_.batch_size = bs_policy_.initial();
   }
 
   const TrainerOptions& options() const { return o_; }
-  int epoch() const { return epoch_; }
-  index_t batch_size() const { return batch_size_; }
-  double best_val() const { return best_val_; }
+  int epoch() const { return pos_.epoch; }
+  /// Batches done in the epoch in progress (a mid-epoch checkpoint's position; 0 between epochs).
+  index_t step_in_epoch() const { return pos_.step; }
+  index_t batch_size() const { return pos_.batch_size; }
+  double best_val() const { return pos_.best_val; }
   const std::vector<EpochLog>& history() const { return history_; }
+  Collective& comm() const { return o_.collective ? *o_.collective : local_collective(); }
+  bool writes() const { return !o_.out_dir.empty() && comm().rank() == 0; }
 
   /// Trains epochs epoch()+1 .. options().epochs over the places at `positions`.
-  template <class Batch>
-  void fit(const std::vector<Position>& positions, const TrainingHooks<Batch>& hooks) {
+  template <class Batch, class T>
+  void fit(const std::vector<Position>& positions, const TrainingHooks<Batch, T>& hooks) {
+    check_ranks_agree();
+    sync_from_root<T>();
     NeighbourIndex index(positions);
-    if (!o_.out_dir.empty()) std::filesystem::create_directories(o_.out_dir);
-    while (epoch_ < o_.epochs) run_epoch(index, positions, hooks);
+    if (writes()) std::filesystem::create_directories(o_.out_dir);
+    while (pos_.epoch < o_.epochs) run_epoch(index, positions, hooks);
   }
 
-  /// Runs one epoch and returns its log line.
-  template <class Batch>
+  /// Runs one epoch (from the saved step when resuming mid-epoch) and returns its log line.
+  template <class Batch, class T>
   EpochLog run_epoch(const NeighbourIndex& index, const std::vector<Position>& positions,
-                     const TrainingHooks<Batch>& hooks) {
-    const int e = epoch_ + 1;
+                     const TrainingHooks<Batch, T>& hooks) {
+    const int e = pos_.epoch + 1;
     opt_.set_lr(lr_for_epoch(e));
-    BatchSampler sampler(index, {.batch_size = batch_size_, .max_batches = o_.max_batches_per_epoch,
+    BatchSampler sampler(index, {.batch_size = pos_.batch_size, .max_batches = o_.max_batches_per_epoch,
                                  .seed = mix_seed(o_.seed, static_cast<std::uint64_t>(e))});
     const auto batches = sampler.epoch();
     MSSPLACE_CHECK(!batches.empty(), ValueError, "Trainer: epoch ", e, " has no batch (", positions.size(),
-                   " places, batch size ", batch_size_, "): too few places with a positive within 10 m");
+                   " places, batch size ", pos_.batch_size, "): too few places with a positive within 10 m");
+    MSSPLACE_CHECK(pos_.step < static_cast<index_t>(batches.size()), ValueError, "Trainer: the checkpoint is at batch ",
+                   pos_.step, " of epoch ", e, ", which has only ", batches.size(), " batches (different data?)");
     EpochLog log;
     log.epoch = e;
-    log.batch_size = batch_size_;
+    log.batch_size = pos_.batch_size;
     log.lr = opt_.lr();
     std::optional<Progress> bar;
-    if (o_.progress) bar.emplace(o_.label + " e" + std::to_string(e), static_cast<long long>(batches.size()));
+    if (o_.progress && comm().rank() == 0)
+      bar.emplace(o_.label + " e" + std::to_string(e), static_cast<long long>(batches.size()));
     const auto t0 = std::chrono::steady_clock::now();
-    double sum_loss = 0, sum_rate = 0, sum_pos = 0, sum_neg = 0;
-    for (std::size_t b = 0; b < batches.size(); ++b) {
-      const auto& rows = batches[b];
-      Rng rng(mix_seed(o_.seed, static_cast<std::uint64_t>(e), b + 1));
-      Batch batch = hooks.load(rows, rng);
-      Context<float> ctx(Mode::train, mix_seed(o_.seed ^ 0x5bd1e995ULL, static_cast<std::uint64_t>(e), b + 1));
-      opt_.zero_grad();
-      Var<float> emb = hooks.forward(ctx, batch);
-      MSSPLACE_CHECK(emb.shape().rank() == 2 && emb.dim(0) == static_cast<index_t>(rows.size()), ShapeError,
-                     "Trainer: the model returned descriptors of shape ", emb.shape().str(), " for a batch of ",
-                     rows.size());
-      std::vector<Position> bp;
-      for (index_t r : rows) bp.push_back(positions[static_cast<std::size_t>(r)]);
-      Triplets t;
-      {
-        NoGradGuard<float> ng(ctx);
-        t = miner_.mine(EuclideanDistance{}.matrix(emb.value()), make_masks(bp));
-      }
-      auto res = loss_(emb, t);
-      MSSPLACE_CHECK(std::isfinite(res.stats.loss), Error, "Trainer: loss is ", res.stats.loss, " at epoch ", e,
-                     ", batch ", b + 1, " of ", batches.size(), "; stopping (lower the learning rate or check the inputs)");
-      if (res.loss.requires_grad()) ctx.backward(res.loss);
-      opt_.step();
-      sum_loss += res.stats.loss;
-      sum_rate += res.stats.non_zero_rate;
-      sum_pos += res.stats.mean_pos_dist;
-      sum_neg += res.stats.mean_neg_dist;
-      if (o_.progress)
+    const double seconds_before = pos_.seconds;
+    for (std::size_t b = static_cast<std::size_t>(pos_.step); b < batches.size(); ++b) {
+      const StepStats s = step(batches[b], positions, hooks, e, b, batches.size());
+      pos_.sum_loss += s.loss;
+      pos_.sum_rate += s.non_zero_rate;
+      pos_.sum_pos += s.mean_pos_dist;
+      pos_.sum_neg += s.mean_neg_dist;
+      pos_.step = static_cast<index_t>(b + 1);
+      if (bar)
         bar->update(static_cast<long long>(b + 1),
-                   {{"loss", Progress::fmt(res.stats.loss, "%.4f")},
-                    {"nz", Progress::fmt(res.stats.non_zero_rate, "%.2f")},
-                    {"trip", std::to_string(res.stats.num_non_zero) + "/" + std::to_string(res.stats.num_triplets)},
-                    {"bs", std::to_string(batch_size_)},
-                    {"lr", Progress::fmt(opt_.lr(), "%.0e")}});
+                    {{"loss", Progress::fmt(s.loss, "%.4f")},
+                     {"nz", Progress::fmt(s.non_zero_rate, "%.2f")},
+                     {"trip", std::to_string(s.num_non_zero) + "/" + std::to_string(s.num_triplets)},
+                     {"bs", std::to_string(pos_.batch_size)},
+                     {"lr", Progress::fmt(opt_.lr(), "%.0e")}});
+      if (o_.checkpoint_every > 0 && pos_.step % o_.checkpoint_every == 0 && b + 1 < batches.size() && writes()) {
+        pos_.seconds = seconds_before + std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        save_checkpoint(o_.out_dir + "/last");
+      }
     }
     if (bar) bar->finish();
     const double nb = static_cast<double>(batches.size());
     log.batches = static_cast<index_t>(batches.size());
-    log.loss = sum_loss / nb;
-    log.non_zero_rate = sum_rate / nb;
-    log.mean_pos_dist = sum_pos / nb;
-    log.mean_neg_dist = sum_neg / nb;
-    batch_size_ = bs_policy_.next(batch_size_, log.non_zero_rate);
+    log.loss = pos_.sum_loss / nb;
+    log.non_zero_rate = pos_.sum_rate / nb;
+    log.mean_pos_dist = pos_.sum_pos / nb;
+    log.mean_neg_dist = pos_.sum_neg / nb;
     const bool validate_now = hooks.validate && (e % std::max(1, o_.validate_every) == 0 || e == o_.epochs);
     if (validate_now) log.val_ar_at_1 = hooks.validate();
-    log.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    epoch_ = e;
+    log.seconds = seconds_before + std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const bool improved = validate_now && log.val_ar_at_1 > pos_.best_val;
+    const double best_before = pos_.best_val;
+    pos_ = RunPosition{.epoch = e, .step = 0, .batch_size = bs_policy_.next(pos_.batch_size, log.non_zero_rate),
+                       .best_val = improved ? log.val_ar_at_1 : pos_.best_val, .base_lr = pos_.base_lr};
     history_.push_back(log);
-    const bool improved = validate_now && log.val_ar_at_1 > best_val_;
-    if (improved) best_val_ = log.val_ar_at_1;
-    if (!o_.out_dir.empty()) {
-      append_log(log);
+    if (writes()) {
+      // best before last: a kill in between redoes the epoch and writes the same best again
+      if (improved || !hooks.validate || (e == o_.epochs && best_before < 0)) save_weights(o_.out_dir + "/best.safetensors");
       save_checkpoint(o_.out_dir + "/last");
-      if (improved || !hooks.validate || (epoch_ == o_.epochs && best_val_ < 0))
-        save_weights(o_.out_dir + "/best.safetensors");
+      append_log(log);  // after the checkpoint: resume drops log lines the checkpoint does not cover
     }
     return log;
   }
 
   double lr_for_epoch(int e) const {
-    double lr = base_lr_;
+    double lr = pos_.base_lr;
     for (int m : o_.milestones)
       if (e > m) lr *= o_.gamma;
     return lr;
@@ -178,48 +188,119 @@ class Trainer {
 
   void save_weights(const std::string& path) const {
     io::SafeTensors st = io::state_dict(model_);
-    st.metadata["epoch"] = std::to_string(epoch_);
+    st.metadata["epoch"] = std::to_string(pos_.epoch);
     st.metadata["format"] = "mssplace-weights";
     st.save(path);
   }
-  /// PREFIX.safetensors (weights) and PREFIX.train.safetensors (optimiser + run state).
-  void save_checkpoint(const std::string& prefix) const {
-    io::SafeTensors s;
-    save_optimizer_state(opt_, s);
-    s.metadata["epoch"] = std::to_string(epoch_);
-    s.metadata["batch_size"] = std::to_string(batch_size_);
-    s.metadata["best_val"] = std::to_string(best_val_);
-    s.metadata["base_lr"] = std::to_string(base_lr_);
-    s.metadata["seed"] = std::to_string(o_.seed);
-    s.save(prefix + ".train.safetensors");  // written first: a crash between the two leaves weights of epoch e-1
-    save_weights(prefix + ".safetensors");   // with state of epoch e, which resume() detects below
-  }
-  /// Restores a run saved by save_checkpoint; continues at the next epoch.
+  /// PREFIX.train.safetensors (everything resume needs, one atomic file) and PREFIX.safetensors (weights).
+  void save_checkpoint(const std::string& prefix) const { save_training_checkpoint(prefix, model_, opt_, pos_, o_.seed); }
+
+  /// Restores a run saved by save_checkpoint (between epochs or mid-epoch). With
+  /// several ranks only rank 0 reads the file; fit() broadcasts the state, and a
+  /// failure is reported on every rank.
   void resume(const std::string& prefix) {
-    const auto w = io::SafeTensors::load(prefix + ".safetensors");
-    const auto s = io::SafeTensors::load(prefix + ".train.safetensors");
-    auto meta = [&](const io::SafeTensors& f, const char* k) {
-      auto it = f.metadata.find(k);
-      MSSPLACE_CHECK(it != f.metadata.end(), IoError, f.source, ": not a mssplace checkpoint (no '", k, "' metadata)");
-      return it->second;
-    };
-    MSSPLACE_CHECK(meta(w, "epoch") == meta(s, "epoch"), IoError, prefix,
-                   ": weights and training state are from different epochs (", meta(w, "epoch"), " vs ",
-                   meta(s, "epoch"), "); the run was interrupted while saving — resume from the other checkpoint");
-    io::load_state_dict(model_, w);
-    load_optimizer_state(opt_, s);
-    epoch_ = std::stoi(meta(s, "epoch"));
-    batch_size_ = std::stol(meta(s, "batch_size"));
-    best_val_ = std::stod(meta(s, "best_val"));
-    base_lr_ = std::stod(meta(s, "base_lr"));
+    std::string error;
+    if (comm().rank() == 0) {
+      try {
+        pos_ = load_training_checkpoint(prefix, model_, opt_);
+        if (writes()) trim_log();
+      } catch (const std::exception& ex) {
+        error = ex.what();
+      }
+    }
+    comm().broadcast(error, 0);
+    if (!error.empty()) fail<IoError>(comm().size() > 1 ? "rank 0 could not resume: " : "", error);
   }
 
  private:
+  template <class Batch, class T>
+  StepStats step(const std::vector<index_t>& rows, const std::vector<Position>& positions,
+                 const TrainingHooks<Batch, T>& hooks, int e, std::size_t b, std::size_t nb) {
+    Rng rng(mix_seed(o_.seed, static_cast<std::uint64_t>(e), b + 1));
+    Batch batch = hooks.load(rows, rng);
+    const std::uint64_t seed = mix_seed(o_.seed ^ 0x5bd1e995ULL, static_cast<std::uint64_t>(e), b + 1);
+    std::vector<Position> bp;
+    for (index_t r : rows) bp.push_back(positions[static_cast<std::size_t>(r)]);
+    StepStats s;
+    if (comm().size() == 1 && (o_.chunk <= 0 || static_cast<index_t>(rows.size()) <= o_.chunk)) {
+      s = single_pass(batch, bp, hooks, seed);
+    } else {
+      s = multistage_step<T>(model_, batch, bp, hooks.forward, hooks.slice, miner_, loss_, seed,
+                             StepPlan{.chunk = o_.chunk, .comm = &comm()});
+    }
+    MSSPLACE_CHECK(std::isfinite(s.loss), Error, "Trainer: loss is ", s.loss, " at epoch ", e, ", batch ", b + 1, " of ",
+                   nb, "; stopping (lower the learning rate or check the inputs)");
+    opt_.step();
+    return s;
+  }
+
+  // The whole batch on one tape (the step of reference §8).
+  template <class Batch, class T>
+  StepStats single_pass(const Batch& batch, const std::vector<Position>& bp, const TrainingHooks<Batch, T>& hooks,
+                        std::uint64_t seed) {
+    Context<T> ctx(Mode::train, seed);
+    opt_.zero_grad();
+    Var<T> emb = hooks.forward(ctx, batch);
+    MSSPLACE_CHECK(emb.shape().rank() == 2 && emb.dim(0) == static_cast<index_t>(bp.size()), ShapeError,
+                   "Trainer: the model returned descriptors of shape ", emb.shape().str(), " for a batch of ", bp.size());
+    Triplets t;
+    {
+      NoGradGuard<T> ng(ctx);
+      t = miner_.mine(EuclideanDistance{}.matrix(emb.value()), make_masks(bp));
+    }
+    auto res = loss_(emb, t);
+    if (std::isfinite(res.stats.loss) && res.loss.requires_grad()) ctx.backward(res.loss);
+    return {res.stats.loss, res.stats.non_zero_rate, res.stats.mean_pos_dist, res.stats.mean_neg_dist,
+            res.stats.num_non_zero, res.stats.num_triplets};
+  }
+
+  // Ranks started with different configurations or data stop, on every rank, before any step.
+  void check_ranks_agree() const {
+    const auto h = comm().allgather(o_.run_hash);
+    for (std::size_t r = 1; r < h.size(); ++r)
+      MSSPLACE_CHECK(h[r] == h[0], ValueError, "Trainer: rank ", r, " of ", h.size(),
+                     " was started with a different configuration or data than rank 0 (hash ", h[r], " vs ", h[0],
+                     "); start every rank with the same arguments and dataset");
+  }
+
+  // Parameters, buffers, optimiser state and run position from rank 0.
+  template <class T>
+  void sync_from_root() {
+    Collective& c = comm();
+    if (c.size() == 1) return;
+    visit_parameters(model_, [&](std::string_view, Param<T>& p) { c.broadcast(p.value.data(), p.value.numel(), 0); });
+    if constexpr (requires { opt_.visit_state([](std::string_view, auto&) {}); })
+      opt_.visit_state([&](std::string_view, auto& t) { c.broadcast(t.data(), static_cast<std::size_t>(t.numel()), 0); });
+    std::vector<double> p = pos_.pack();
+    if constexpr (requires { opt_.step_count(); }) p.push_back(static_cast<double>(opt_.step_count()));
+    c.broadcast(p.data(), p.size(), 0);
+    if constexpr (requires { opt_.set_step_count(1L); }) {
+      opt_.set_step_count(static_cast<long>(p.back()));
+      p.pop_back();
+    }
+    pos_ = RunPosition::unpack(p, "rank 0");
+  }
+
   void append_log(const EpochLog& log) const {
     std::ofstream f(o_.out_dir + "/log.jsonl", std::ios::app);
     MSSPLACE_CHECK(f.good(), IoError, o_.out_dir, "/log.jsonl: cannot open for appending");
     f << log.json().dump() << "\n";
     f.flush();
+    MSSPLACE_CHECK(f.good(), IoError, o_.out_dir, "/log.jsonl: write failed (disk full?)");
+  }
+  // Keeps the log lines of the epochs the checkpoint covers (a kill after a checkpoint and before its log line, or after
+  // a log line whose epoch the checkpoint does not have yet, leaves the log consistent with the resumed run).
+  void trim_log() const {
+    const std::string path = o_.out_dir + "/log.jsonl";
+    if (!std::filesystem::exists(path)) return;
+    std::ifstream f(path);
+    std::string kept;
+    for (std::string l; std::getline(f, l);) {
+      if (l.empty()) continue;
+      const auto j = nlohmann::json::parse(l, nullptr, false);
+      if (!j.is_discarded() && j.contains("epoch") && j["epoch"].get<int>() <= pos_.epoch) kept += l + "\n";
+    }
+    io::write_file_atomic(path, kept);
   }
 
   Model& model_;
@@ -228,10 +309,7 @@ class Trainer {
   MinerT miner_;
   Loss loss_;
   TrainerOptions o_;
-  double base_lr_;
-  int epoch_ = 0;
-  index_t batch_size_ = 16;
-  double best_val_ = -1;
+  RunPosition pos_;
   std::vector<EpochLog> history_;
 };
 

@@ -18,6 +18,7 @@
 
 #include "mssplace/data/augment_cloud.hpp"
 #include "mssplace/data/augment_image.hpp"
+#include "mssplace/data/batch_slice.hpp"
 #include "mssplace/data/oxford.hpp"
 #include "mssplace/eval/recall.hpp"
 #include "mssplace/models/image_branch.hpp"
@@ -71,6 +72,9 @@ struct UnimodalConfig {
   bool progress = true;
   int validate_every = 1;                          ///< validation AR@1 every k epochs (and after the last)
   std::string resume;                              ///< checkpoint prefix (OUT/last) to continue from
+  index_t chunk = 0;                               ///< multi-stage step above this many samples per rank (0 = never)
+  index_t checkpoint_every = 0;                    ///< mid-epoch checkpoints every k batches (0 = epoch ends only)
+  Collective* collective = nullptr;                ///< data-parallel ranks (nullptr: one process)
 };
 
 struct UnimodalResult {
@@ -234,6 +238,51 @@ inline Tensor<float> describe(UnimodalModel& model, const data::PlaceDataset& ds
   }, batch);
 }
 
+/// describe() with the rows split over the ranks and the descriptors gathered (every rank gets all of them).
+inline Tensor<float> describe_sharded(UnimodalModel& model, const data::PlaceDataset& ds,
+                                      const std::vector<std::string>& cams, index_t batch, Collective& comm) {
+  if (comm.size() == 1) return describe(model, ds, cams, batch);
+  const Slice mine = rank_slice(ds.size(), comm.size(), comm.rank());
+  Tensor<float> local = eval::compute_descriptors(mine.size(), [&](index_t b, index_t e) {
+    std::vector<index_t> rows;
+    for (index_t i = mine.begin + b; i < mine.begin + e; ++i) rows.push_back(i);
+    Rng rng(0);
+    auto pb = detail::load_batch(ds, model.modality(), cams, rows, rng, false);
+    Context<float> ctx(Mode::eval);
+    NoGradGuard<float> ng(ctx);
+    return model.forward(ctx, pb).value().clone();
+  }, batch);
+  std::vector<index_t> counts;
+  for (int r = 0; r < comm.size(); ++r) counts.push_back(rank_slice(ds.size(), comm.size(), r).size());
+  Tensor<float> all({ds.size(), model.dim()});
+  MSSPLACE_CHECK(local.numel() == mine.size() * model.dim(), ShapeError, "describe_sharded: rank ", comm.rank(),
+                 " computed ", local.shape().str(), " descriptors for ", mine.size(), " rows");
+  comm.allgather_rows(local.data(), all.data(), counts, model.dim());
+  return all;
+}
+
+/// A hash of everything that must be the same on every rank of a run: the
+/// configuration (less the resume prefix and the communicator) and the rows of both splits.
+inline std::uint64_t run_hash(const UnimodalConfig& c, const data::PlaceDataset& train, const data::PlaceDataset& val) {
+  std::string s = std::string(modality_name(c.modality)) + "|" + c.root + "|" + c.val_subset;
+  for (const auto& cam : c.cameras) s += "|" + cam;
+  for (double v : {c.voxel, c.lr, c.weight_decay, static_cast<double>(c.epochs), static_cast<double>(c.batch_size),
+                   static_cast<double>(c.batch_limit), static_cast<double>(c.dynamic_batch), static_cast<double>(c.augment),
+                   static_cast<double>(c.seed), static_cast<double>(c.max_batches_per_epoch), static_cast<double>(c.chunk),
+                   static_cast<double>(c.validate_every), static_cast<double>(c.text_components)})
+    s += "|" + std::to_string(v);
+  for (int m : c.milestones) s += "|m" + std::to_string(m);
+  for (const auto* ds : {&train, &val})
+    for (index_t i = 0; i < ds->size(); ++i) {
+      const auto& r = ds->row(i);
+      s += "|" + r.track + "," + r.cloud_path + "," + std::to_string(r.northing) + "," + std::to_string(r.easting);
+      for (const auto& [cam, ts] : r.image_ts) s += "," + cam + "=" + ts;
+    }
+  std::uint64_t h = 1469598103934665603ULL;  // FNV-1a
+  for (unsigned char ch : s) h = (h ^ ch) * 1099511628211ULL;
+  return h;
+}
+
 /// Trains one branch; returns the best validation AR@1 and where the checkpoints are.
 inline UnimodalResult train_unimodal(const UnimodalConfig& c) {
   const auto train_ds = data::open_oxford(c.root, dataset_options(c, "train"), 0);
@@ -255,7 +304,7 @@ inline UnimodalResult train_unimodal(const UnimodalConfig& c) {
     vocab.fit(docs);
     const index_t k = std::min({c.text_components, vocab.n_features(), static_cast<index_t>(docs.size())});
     model.tfidf().fit(docs, k);
-    if (!c.out_dir.empty()) {
+    if (!c.out_dir.empty() && (!c.collective || c.collective->rank() == 0)) {
       std::filesystem::create_directories(c.out_dir);
       model.tfidf().save(c.out_dir + "/tfidf.safetensors");
     }
@@ -267,17 +316,21 @@ inline UnimodalResult train_unimodal(const UnimodalConfig& c) {
     return detail::load_batch(train_ds, c.modality, c.cameras, rows, rng, c.augment);
   };
   hooks.forward = [&](Context<float>& ctx, const data::PlaceBatch& b) { return model.forward(ctx, b); };
+  hooks.slice = [](const data::PlaceBatch& b, index_t begin, index_t end) { return data::slice_batch(b, begin, end); };
   UnimodalResult r;
   // The trainer keeps `best` on a strict improvement; keep that epoch's descriptors the same way.
   hooks.validate = [&]() {
-    Tensor<float> d = describe(model, val_ds, c.cameras, c.eval_batch);
+    Tensor<float> d = describe_sharded(model, val_ds, c.cameras, c.eval_batch,
+                                       c.collective ? *c.collective : local_collective());
     const double ar = eval::evaluate(places, d).ar_at(1);
     if (ar > r.best_val_ar_at_1) r.best_val_ar_at_1 = ar, r.best_val_descriptors = std::move(d);
     return ar;
   };
   TrainerOptions to{.epochs = c.epochs, .milestones = c.milestones, .seed = c.seed, .out_dir = c.out_dir,
                     .progress = c.progress, .max_batches_per_epoch = c.max_batches_per_epoch,
-                    .label = std::string(modality_name(c.modality)), .validate_every = c.validate_every};
+                    .label = std::string(modality_name(c.modality)), .validate_every = c.validate_every,
+                    .chunk = c.chunk, .checkpoint_every = c.checkpoint_every, .collective = c.collective,
+                    .run_hash = run_hash(c, train_ds, val_ds)};
   auto finish = [&](auto& trainer) {
     if (!c.resume.empty()) trainer.resume(c.resume);
     trainer.fit(detail::positions_of(train_ds), hooks);
