@@ -10,6 +10,11 @@
 
 #include "bench_main.hpp"
 
+#include <sys/resource.h>
+
+#include <functional>
+#include <mssplace/data/batch_slice.hpp>
+
 #include <mssplace/train/unimodal.hpp>
 
 namespace ms = mssplace;
@@ -79,6 +84,53 @@ void BM_TrainStep(benchmark::State& state) {
   state.SetLabel(ms::modality_name(m));
 }
 
+double peak_rss_mib() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return double(u.ru_maxrss) / 1024.0;
+}
+
+// The multi-stage step (train/multistage_step.hpp) at batch B in chunks of C
+// (C = 0: the single-pass step above), with the process's peak resident memory.
+// Peak RSS is per process: run one case per process (--benchmark_filter).
+void BM_ChunkedStep(benchmark::State& state) {
+  const auto m = static_cast<ms::Modality>(state.range(0));
+  const int b = static_cast<int>(state.range(1));
+  const ms::index_t chunk = state.range(2);
+  ms::Rng rng(1);
+  ms::UnimodalModel model(m, ms::data::camera_set("A", ms::data::DatasetKind::oxford), 0.01, rng);
+  ms::optim::Adam<float> adam(model, {.lr = 1e-3, .weight_decay = 1e-4});
+  const auto batch = make_batch(m, b);
+  const auto pos = batch_positions(b);
+  ms::BatchHardMiner miner;
+  ms::TripletMarginLoss<> loss;
+  std::function<ms::Var<float>(ms::Context<float>&, const ms::data::PlaceBatch&)> fwd =
+      [&](ms::Context<float>& ctx, const ms::data::PlaceBatch& pb) { return model.forward(ctx, pb); };
+  std::function<ms::data::PlaceBatch(const ms::data::PlaceBatch&, ms::index_t, ms::index_t)> slice = ms::data::slice_batch;
+  for (auto _ : state) {
+    ms::StepStats st;
+    if (chunk == 0) {
+      ms::Context<float> ctx(ms::Mode::train, 1);
+      adam.zero_grad();
+      auto emb = model.forward(ctx, batch);
+      ms::Triplets t;
+      {
+        ms::NoGradGuard<float> ng(ctx);
+        t = miner.mine(ms::EuclideanDistance{}.matrix(emb.value()), ms::make_masks(pos));
+      }
+      auto r = loss(emb, t);
+      if (r.loss.requires_grad()) ctx.backward(r.loss);
+      st.loss = r.stats.loss;
+    } else {
+      st = ms::multistage_step<float>(model, batch, pos, fwd, slice, miner, loss, 1, {.chunk = chunk});
+    }
+    adam.step();
+    benchmark::DoNotOptimize(st.loss);
+  }
+  state.counters["peak_rss_MiB"] = peak_rss_mib();
+  state.SetLabel(ms::modality_name(m));
+}
+
 // Mining + loss (forward and backward) on [B, 256] descriptors.
 void BM_MiningLoss(benchmark::State& state) {
   const int b = static_cast<int>(state.range(0));
@@ -110,6 +162,14 @@ BENCHMARK(BM_TrainStep)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime()
     ->MinTime(0.5);
+// lidar and image at batch 16 / 128 / 512, single pass (0) and chunks of 8 / 16 / 32; one case per process
+BENCHMARK(BM_ChunkedStep)
+    ->ArgsProduct({{static_cast<long>(ms::Modality::lidar), static_cast<long>(ms::Modality::image)},
+                   {16, 128, 512},
+                   {0, 8, 16, 32}})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->Iterations(1);
 BENCHMARK(BM_MiningLoss)->Arg(16)->Arg(128)->Unit(benchmark::kMicrosecond)->UseRealTime();
 
 MSSPLACE_BENCHMARK_MAIN();

@@ -9,8 +9,8 @@
 #include <mssplace/data/cameras.hpp>
 #include <mssplace/train/mpi_collective.hpp>
 #include <mssplace/train/unimodal.hpp>
+#include <cstdio>
 #include <cstdlib>
-#include <iostream>
 #include <sstream>
 #include <thread>
 
@@ -85,7 +85,10 @@ void run(const Args& a) {
       try {
         train(a, &comm);
       } catch (const std::exception& e) {
-        std::cerr << "mssplace train: rank " << comm.rank() << " of " << comm.size() << " failed: " << e.what() << std::endl;
+        const std::string msg = "mssplace train: rank " + std::to_string(comm.rank()) + " of " + std::to_string(comm.size()) +
+                                " failed: " + e.what() + "\n";
+        std::fwrite(msg.data(), 1, msg.size(), stderr);  // one write: ranks' lines do not interleave
+        std::fflush(stderr);
         std::this_thread::sleep_for(std::chrono::seconds(1));  // lets ranks that failed the same way say so too
         comm.abort(1);
       }

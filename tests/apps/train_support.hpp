@@ -14,6 +14,7 @@
 #include <filesystem>
 #include <fstream>
 #include <mssplace/io/safetensors.hpp>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -130,6 +131,14 @@ inline std::vector<float> all_values(const fs::path& p) {
     v.insert(v.end(), t.begin(), t.end());
   }
   return v;
+}
+
+/// The loss of every line of a log.jsonl.
+inline std::vector<double> losses(const fs::path& log) {
+  std::vector<double> l;
+  std::ifstream f(log);
+  for (std::string line; std::getline(f, line);) l.push_back(nlohmann::json::parse(line).at("loss").get<double>());
+  return l;
 }
 
 inline double rel_diff(const std::vector<float>& a, const std::vector<float>& b) {

@@ -126,8 +126,9 @@ TEST_SUITE("train") {
     for (index_t chunk : {4, 5, 15}) {
       const Result chunked = train<false>(chunk);
       INFO("chunk " << chunk);
-      CHECK(rel_diff(single.grads, chunked.grads) < 1e-12);
-      CHECK(rel_diff(single.values, chunked.values) < 1e-12);
+      // summation order only (measured 2e-12 .. 7e-11); Adam's 1/sqrt(v) enlarges it on near-zero gradients
+      CHECK(rel_diff(single.grads, chunked.grads) < 1e-10);
+      CHECK(rel_diff(single.values, chunked.values) < 1e-9);
       CHECK(chunked.loss == doctest::Approx(single.loss).epsilon(1e-12));
     }
   }

@@ -155,4 +155,75 @@ TEST_SUITE("train") {
       CHECK(std::string(e.what()).find("epoch 1, batch 1") != std::string::npos);
     }
   }
+
+  TEST_CASE("trainer: checkpoint_every saves mid-epoch; a run stopped mid-epoch resumes to bitwise the same weights") {
+    const Toy train = make_toy(40, 3, 5, 0.8), test = make_toy(40, 2, 6, 0.8);
+    const auto dir = std::filesystem::temp_directory_path() / "mssplace_midepoch_test";
+    std::filesystem::remove_all(dir);
+    // stop_at > 0: the load hook throws at that global batch (a crash mid-epoch)
+    auto run = [&](const std::string& out, bool resume, int stop_at) {
+      Rng init(3);
+      auto model = std::make_unique<Model>(init);
+      optim::Adam<float> adam(*model, {.lr = 3e-3, .weight_decay = 1e-4});
+      Trainer trainer(*model, adam, DynamicBatchSize({.initial = 8, .limit = 32}), BatchHardMiner{}, TripletMarginLoss<>{},
+                      TrainerOptions{.epochs = 3, .out_dir = out, .progress = false, .checkpoint_every = 4});
+      if (resume) trainer.resume(out + "/last");
+      auto h = hooks(*model, train, test);
+      int calls = 0;
+      auto load = h.load;
+      h.load = [&](const std::vector<index_t>& rows, Rng& rng) {
+        if (++calls == stop_at) throw std::runtime_error("crash");
+        return load(rows, rng);
+      };
+      try {
+        trainer.fit(train.pos, h);
+      } catch (const std::runtime_error&) {
+      }
+      return std::make_tuple(weights(*model), trainer.epoch(), trainer.step_in_epoch());
+    };
+    const auto full = run((dir / "a").string(), false, 0);
+    std::ifstream la0(dir / "a/log.jsonl");
+    std::string first;
+    std::getline(la0, first);
+    const int n1 = nlohmann::json::parse(first)["batches"].get<int>();
+    const auto stopped = run((dir / "b").string(), false, n1 + 7);  // batch 7 of epoch 2 crashes
+    const auto st = io::SafeTensors::load((dir / "b/last.train.safetensors").string());
+    MESSAGE("stopped in epoch " << std::get<1>(stopped) + 1 << " after batch " << std::get<2>(stopped));
+    CHECK(st.metadata.at("epoch") == std::to_string(std::get<1>(stopped)));
+    const long step = std::stol(st.metadata.at("step"));
+    CHECK(std::get<1>(stopped) == 1);
+    CHECK(std::get<2>(stopped) == 6);
+    CHECK(step == 4);  // a mid-epoch checkpoint: the last multiple of 4 before the crash
+    // A stale weights file (as if killed between the two writes) does not matter: resume reads one file.
+    std::filesystem::copy_file(dir / "a/best.safetensors", dir / "b/last.safetensors",
+                               std::filesystem::copy_options::overwrite_existing);
+    const auto resumed = run((dir / "b").string(), true, 0);
+    CHECK(std::get<0>(full) == std::get<0>(resumed));  // bit-identical
+    std::ifstream la(dir / "a/log.jsonl"), lb(dir / "b/log.jsonl");
+    for (std::string x, y; std::getline(la, x);) {
+      REQUIRE(std::getline(lb, y));
+      CHECK(nlohmann::json::parse(x)["loss"] == nlohmann::json::parse(y)["loss"]);
+    }
+    std::filesystem::remove_all(dir);
+  }
+
+  TEST_CASE("trainer: resuming from a checkpoint of another model is a clear error") {
+    const Toy train = make_toy(20, 2, 5, 0.8), test = make_toy(20, 2, 6, 0.8);
+    const auto dir = std::filesystem::temp_directory_path() / "mssplace_othermodel_test";
+    std::filesystem::remove_all(dir);
+    {
+      Rng init(3);
+      MLP<kFeat, 16, kOut> other(init);
+      optim::Adam<float> adam(other);
+      std::filesystem::create_directories(dir);
+      save_training_checkpoint((dir / "last").string(), other, adam, RunPosition{.epoch = 1}, 1);
+    }
+    Rng init(3);
+    Model model(init);
+    optim::Adam<float> adam(model);
+    Trainer trainer(model, adam, FixedBatchSize{8}, BatchHardMiner{}, TripletMarginLoss<>{},
+                    TrainerOptions{.epochs = 2, .out_dir = dir.string(), .progress = false});
+    CHECK_THROWS_WITH_AS(trainer.resume((dir / "last").string()), doctest::Contains("last.train.safetensors"), IoError);
+    std::filesystem::remove_all(dir);
+  }
 }

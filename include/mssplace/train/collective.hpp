@@ -71,6 +71,15 @@ class LocalCollective final : public Collective {
   }
 };
 
+/// Stops every rank, before any step, when the ranks' hashes of their configuration and data differ.
+inline void check_ranks_agree(Collective& c, std::uint64_t hash) {
+  const auto h = c.allgather(hash);
+  for (std::size_t r = 1; r < h.size(); ++r)
+    MSSPLACE_CHECK(h[r] == h[0], ValueError, "rank ", r, " of ", h.size(),
+                   " was started with a different configuration or data than rank 0 (hash ", h[r], " vs ", h[0],
+                   "); start every rank with the same arguments and dataset");
+}
+
 inline Collective& local_collective() {
   static LocalCollective c;
   return c;

@@ -64,8 +64,9 @@ struct EpochLog {
   double loss = 0, non_zero_rate = 0, lr = 0, val_ar_at_1 = -1, seconds = 0;
   index_t batch_size = 0, batches = 0;
   double mean_pos_dist = 0, mean_neg_dist = 0;
+  double comm_seconds = 0;  ///< of `seconds`, spent in collective calls (data-parallel runs)
   nlohmann::json json() const {
-    return {{"epoch", epoch}, {"loss", loss}, {"non_zero_rate", non_zero_rate}, {"batch_size", batch_size},
+    return {{"comm_seconds", comm_seconds}, {"epoch", epoch}, {"loss", loss}, {"non_zero_rate", non_zero_rate}, {"batch_size", batch_size},
             {"lr", lr}, {"val_ar_at_1", val_ar_at_1}, {"batches", batches}, {"seconds", seconds},
             {"mean_pos_dist", mean_pos_dist}, {"mean_neg_dist", mean_neg_dist}};
   }
@@ -107,7 +108,7 @@ class Trainer {
   /// Trains epochs epoch()+1 .. options().epochs over the places at `positions`.
   template <class Batch, class T>
   void fit(const std::vector<Position>& positions, const TrainingHooks<Batch, T>& hooks) {
-    check_ranks_agree();
+    check_ranks_agree(comm(), o_.run_hash);  // different configurations or data: every rank stops
     sync_from_root<T>();
     NeighbourIndex index(positions);
     if (writes()) std::filesystem::create_directories(o_.out_dir);
@@ -135,7 +136,7 @@ class Trainer {
     if (o_.progress && comm().rank() == 0)
       bar.emplace(o_.label + " e" + std::to_string(e), static_cast<long long>(batches.size()));
     const auto t0 = std::chrono::steady_clock::now();
-    const double seconds_before = pos_.seconds;
+    const double seconds_before = pos_.seconds, comm_before = comm().seconds();
     for (std::size_t b = static_cast<std::size_t>(pos_.step); b < batches.size(); ++b) {
       const StepStats s = step(batches[b], positions, hooks, e, b, batches.size());
       pos_.sum_loss += s.loss;
@@ -165,6 +166,7 @@ class Trainer {
     const bool validate_now = hooks.validate && (e % std::max(1, o_.validate_every) == 0 || e == o_.epochs);
     if (validate_now) log.val_ar_at_1 = hooks.validate();
     log.seconds = seconds_before + std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    log.comm_seconds = comm().seconds() - comm_before;
     const bool improved = validate_now && log.val_ar_at_1 > pos_.best_val;
     const double best_before = pos_.best_val;
     pos_ = RunPosition{.epoch = e, .step = 0, .batch_size = bs_policy_.next(pos_.batch_size, log.non_zero_rate),
@@ -254,15 +256,6 @@ class Trainer {
             res.stats.num_non_zero, res.stats.num_triplets};
   }
 
-  // Ranks started with different configurations or data stop, on every rank, before any step.
-  void check_ranks_agree() const {
-    const auto h = comm().allgather(o_.run_hash);
-    for (std::size_t r = 1; r < h.size(); ++r)
-      MSSPLACE_CHECK(h[r] == h[0], ValueError, "Trainer: rank ", r, " of ", h.size(),
-                     " was started with a different configuration or data than rank 0 (hash ", h[r], " vs ", h[0],
-                     "); start every rank with the same arguments and dataset");
-  }
-
   // Parameters, buffers, optimiser state and run position from rank 0.
   template <class T>
   void sync_from_root() {
@@ -281,12 +274,11 @@ class Trainer {
     pos_ = RunPosition::unpack(p, "rank 0");
   }
 
+  // The whole (small) log rewritten atomically: a kill never leaves half a line.
   void append_log(const EpochLog& log) const {
-    std::ofstream f(o_.out_dir + "/log.jsonl", std::ios::app);
-    MSSPLACE_CHECK(f.good(), IoError, o_.out_dir, "/log.jsonl: cannot open for appending");
-    f << log.json().dump() << "\n";
-    f.flush();
-    MSSPLACE_CHECK(f.good(), IoError, o_.out_dir, "/log.jsonl: write failed (disk full?)");
+    const std::string path = o_.out_dir + "/log.jsonl";
+    const std::string old = std::filesystem::exists(path) ? io::read_file(path) : std::string();
+    io::write_file_atomic(path, old + log.json().dump() + "\n");
   }
   // Keeps the log lines of the epochs the checkpoint covers (a kill after a checkpoint and before its log line, or after
   // a log line whose epoch the checkpoint does not have yet, leaves the log consistent with the resumed run).

@@ -287,6 +287,8 @@ inline std::uint64_t run_hash(const UnimodalConfig& c, const data::PlaceDataset&
 inline UnimodalResult train_unimodal(const UnimodalConfig& c) {
   const auto train_ds = data::open_oxford(c.root, dataset_options(c, "train"), 0);
   const auto val_ds = data::open_oxford(c.root, dataset_options(c, c.val_subset), 0);
+  const std::uint64_t hash = run_hash(c, train_ds, val_ds);
+  if (c.collective) check_ranks_agree(*c.collective, hash);  // before anything is written
   Rng init(c.seed);
   UnimodalModel model(c.modality, c.cameras, c.voxel, init);
   if (c.modality == Modality::image && !c.init_weights.empty())
@@ -330,7 +332,7 @@ inline UnimodalResult train_unimodal(const UnimodalConfig& c) {
                     .progress = c.progress, .max_batches_per_epoch = c.max_batches_per_epoch,
                     .label = std::string(modality_name(c.modality)), .validate_every = c.validate_every,
                     .chunk = c.chunk, .checkpoint_every = c.checkpoint_every, .collective = c.collective,
-                    .run_hash = run_hash(c, train_ds, val_ds)};
+                    .run_hash = hash};
   auto finish = [&](auto& trainer) {
     if (!c.resume.empty()) trainer.resume(c.resume);
     trainer.fit(detail::positions_of(train_ds), hooks);

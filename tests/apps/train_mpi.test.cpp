@@ -1,0 +1,106 @@
+// `mpirun -np 2 mssplace train`: data-parallel training against one process
+// (issue 16 item 3). Two ranks with a batch of 16 (8 each, different samples
+// per rank) and one process with --chunk 8 run the same multi-stage step on the
+// same global batch, so after three steps the parameters agree to float
+// rounding and the logged losses are the same; a resume may change the number
+// of ranks; a rank that fails ends every rank with an error naming it, within
+// a time limit; ranks started with different arguments stop before any step.
+// Compiled only when CMake found MPI (MSSPLACE_MPIEXEC is mpiexec's path).
+#ifdef MSSPLACE_MPIEXEC
+#include <nlohmann/json.hpp>
+
+#include "train_support.hpp"
+
+using namespace train_test;
+
+namespace {
+
+std::vector<std::string> mpirun(int np) {
+  std::vector<std::string> a{MSSPLACE_MPIEXEC, "-np", std::to_string(np), "--oversubscribe"};
+  if (::geteuid() == 0) a.push_back("--allow-run-as-root");  // CI runs as root
+  return a;
+}
+
+std::vector<std::string> operator+(std::vector<std::string> a, const std::vector<std::string>& b) {
+  a.insert(a.end(), b.begin(), b.end());
+  return a;
+}
+
+// train_args without the program name (mpirun takes it first).
+std::vector<std::string> batch16(const fs::path& out, int epochs, const std::vector<std::string>& extra = {}) {
+  auto a = train_args(out, epochs, std::vector<std::string>{"--max-batches", "3"} + extra);
+  *(std::find(a.begin(), a.end(), std::string("--batch-size")) + 1) = "16";
+  return a;
+}
+
+}  // namespace
+
+TEST_SUITE("apps") {
+  TEST_CASE("mpirun -np 2 train: the parameters and losses of one process with --chunk 8 after three steps") {
+    const fs::path two = scratch() / "mpi2", one = scratch() / "mpi1";
+    Exit e = run(mpirun(2) + batch16(two, 1), 120);
+    REQUIRE_MESSAGE(e.rc == 0, e.log);
+    e = run(batch16(one, 1, {"--chunk", "8"}));
+    REQUIRE_MESSAGE(e.rc == 0, e.log);
+    const double d = rel_diff(all_values(two / "last.safetensors"), all_values(one / "last.safetensors"));
+    MESSAGE("relative difference of the parameters: " << d);
+    CHECK(d <= 1e-5);
+    const auto l2 = losses(two / "log.jsonl"), l1 = losses(one / "log.jsonl");
+    REQUIRE(l2.size() == 1);
+    CHECK(l2[0] == doctest::Approx(l1[0]).epsilon(1e-6));
+    CHECK_FALSE(fs::exists(two / "last.safetensors.tmp"));
+  }
+
+  TEST_CASE("mpirun: a run saved by one process resumes on two ranks (and the reverse) with the same result") {
+    const fs::path ref = scratch() / "mpi_ref", a = scratch() / "mpi_a", b = scratch() / "mpi_b";
+    Exit e = run(batch16(ref, 2, {"--chunk", "8"}));
+    REQUIRE_MESSAGE(e.rc == 0, e.log);
+    e = run(batch16(a, 1, {"--chunk", "8"}));
+    REQUIRE_MESSAGE(e.rc == 0, e.log);
+    e = run(mpirun(2) + batch16(a, 2, {"--resume", (a / "last").string()}), 120);
+    REQUIRE_MESSAGE(e.rc == 0, e.log);
+    CHECK(rel_diff(all_values(a / "last.safetensors"), all_values(ref / "last.safetensors")) <= 1e-5);
+    e = run(mpirun(2) + batch16(b, 1), 120);
+    REQUIRE_MESSAGE(e.rc == 0, e.log);
+    e = run(batch16(b, 2, {"--chunk", "8", "--resume", (b / "last").string()}));
+    REQUIRE_MESSAGE(e.rc == 0, e.log);
+    CHECK(rel_diff(all_values(b / "last.safetensors"), all_values(ref / "last.safetensors")) <= 1e-5);
+  }
+
+  TEST_CASE("mpirun: a rank that fails ends every rank non-zero with a message naming it, never a hang") {
+    const fs::path out = scratch() / "mpi_fail";
+    auto rank0 = batch16(out, 1);
+    auto rank1 = batch16(out, 1);
+    rank1[std::find(rank1.begin(), rank1.end(), std::string("-d")) - rank1.begin() + 1] = (scratch() / "no_such_dataset").string();
+    // MPMD: rank 0 and rank 1 get different arguments
+    auto args = std::vector<std::string>{MSSPLACE_MPIEXEC, "-np", "1", "--oversubscribe"};
+    if (::geteuid() == 0) args.push_back("--allow-run-as-root");
+    args = args + rank0 + std::vector<std::string>{":", "-np", "1"} + rank1;
+    const auto t0 = std::chrono::steady_clock::now();
+    const Exit e = run(args, 60);
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    INFO(e.log);
+    CHECK_FALSE(e.timed_out);
+    CHECK(e.rc != 0);
+    CHECK(e.log.find("rank 1 of 2 failed") != std::string::npos);
+    CHECK(e.log.find("no_such_dataset") != std::string::npos);
+    MESSAGE("the failed job ended after " << s << " s");
+    CHECK_FALSE(fs::exists(out / "last.train.safetensors"));
+  }
+
+  TEST_CASE("mpirun: ranks started with different arguments stop on every rank before any step") {
+    const fs::path out = scratch() / "mpi_mismatch";
+    auto rank1 = batch16(out, 1, {"--lr", "0.002"});
+    auto args = std::vector<std::string>{MSSPLACE_MPIEXEC, "-np", "1", "--oversubscribe"};
+    if (::geteuid() == 0) args.push_back("--allow-run-as-root");
+    args = args + batch16(out, 1) + std::vector<std::string>{":", "-np", "1"} + rank1;
+    const Exit e = run(args, 60);
+    INFO(e.log);
+    CHECK_FALSE(e.timed_out);
+    CHECK(e.rc != 0);
+    for (const char* r : {"rank 0 of 2 failed", "rank 1 of 2 failed"}) CHECK(e.log.find(r) != std::string::npos);
+    CHECK(e.log.find("different configuration or data") != std::string::npos);
+    CHECK_FALSE(fs::exists(out / "last.train.safetensors"));
+  }
+}
+#endif
