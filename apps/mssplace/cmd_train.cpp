@@ -36,7 +36,7 @@ struct Args {
   long batch = 16, limit = 128, max_batches = 0;
   bool fixed = false, no_augment = false, quiet = false;
   unsigned long long seed = 3121999;
-  long chunk = 64, checkpoint_every = 0;  // 64: docs/distributed.md, memory model
+  long chunk = -1, checkpoint_every = 0;  // -1: by modality (docs/distributed.md, memory model)
 };
 
 void train(const Args& a, mssplace::Collective* comm) {
@@ -61,7 +61,9 @@ void train(const Args& a, mssplace::Collective* comm) {
   c.max_batches_per_epoch = a.max_batches;
   c.progress = !a.quiet;
   c.resume = a.resume;
-  c.chunk = a.chunk;
+  // LiDAR: ~105 MB of tape per sample, so chunks of 16 keep a step near 2 GB at any batch;
+  // images ~15 MB per sample (chunks of 128); text needs none.
+  c.chunk = a.chunk >= 0 ? a.chunk : c.modality == Modality::lidar ? 16 : c.modality == Modality::text ? 0 : 128;
   c.checkpoint_every = a.checkpoint_every;
   c.collective = comm;
   c.progress = c.progress && (!comm || comm->rank() == 0);
@@ -126,8 +128,7 @@ mssplace::cli::Register reg{{"train", "Train one branch (lidar, image, semantic,
                                app.add_flag("--quiet,-q", a->quiet, "no progress bars");
                                app.add_option("--chunk", a->chunk,
                                               "multi-stage step when a batch (or a rank's slice) exceeds this many samples; "
-                                              "bounds memory (0 = never)")
-                                   ->capture_default_str();
+                                              "bounds memory (0 = never; default: lidar 16, image/semantic 128, text 0)");
                                app.add_option("--checkpoint-every", a->checkpoint_every,
                                               "also checkpoint OUT/last every STEPS batches, for --resume mid-epoch (0 = epoch ends only)")
                                    ->capture_default_str();

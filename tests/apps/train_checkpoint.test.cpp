@@ -109,7 +109,7 @@ TEST_SUITE("apps") {
       (void)SafeTensors::load((out / "tfidf.safetensors").string());
       if (fs::exists(out / "log.jsonl")) {
         std::ifstream f(out / "log.jsonl");
-        for (std::string line; std::getline(f, line);) CHECK_NOTHROW((void)nlohmann::json::parse(line));
+        for (std::string line; std::getline(f, line);) CHECK_FALSE(nlohmann::json::parse(line, nullptr, false).is_discarded());
       }
       last = st;
       if (e.rc == 0) {
@@ -136,7 +136,8 @@ TEST_SUITE("apps") {
     const std::string opts = "size=" + std::to_string(used + state_size / 2);
     const bool mounted = ::geteuid() == 0 && ::mount("tmpfs", out.c_str(), "tmpfs", 0, opts.c_str()) == 0;
     for (const auto& f : fs::directory_iterator(prev)) fs::copy_file(f.path(), out / f.path().filename());
-    MESSAGE(mounted ? "tmpfs of " + opts : std::string("no tmpfs (not root or mount refused): RLIMIT_FSIZE"));
+    const std::string how = mounted ? "tmpfs of " + opts : std::string("no tmpfs (not root or mount refused): RLIMIT_FSIZE");
+    MESSAGE(how);
     e = run(train_args(out, 3, {"--resume", (out / "last").string()}), 120, mounted ? 0 : state_size - 1);
     const auto before = position(out / "last.train.safetensors");
     const bool tmp_left = has_temporary(out);
