@@ -28,6 +28,7 @@
 
 #include "mssplace/autograd/context.hpp"
 #include "mssplace/loss/distance.hpp"
+#include "mssplace/mining/batch_hard.hpp"
 #include "mssplace/mining/masks.hpp"
 #include "mssplace/optim/param_list.hpp"
 #include "mssplace/train/collective.hpp"
