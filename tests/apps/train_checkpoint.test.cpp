@@ -42,7 +42,9 @@ const fs::path& reference() {
 }
 
 void check_same_as_reference(const fs::path& out) {
-  const Exit e = run(train_args(out, 4, {"--checkpoint-every", "1", "--resume", (out / "last").string()}));
+  auto args = train_args(out, 4, kEvery);
+  if (fs::exists(out / "last.train.safetensors")) args.insert(args.end(), {"--resume", (out / "last").string()});
+  const Exit e = run(args);
   REQUIRE_MESSAGE(e.rc == 0, e.log);
   CHECK(all_values(out / "last.safetensors") == all_values(reference() / "last.safetensors"));  // bitwise
   CHECK(all_values(out / "best.safetensors") == all_values(reference() / "best.safetensors"));
@@ -86,7 +88,7 @@ TEST_SUITE("apps") {
   TEST_CASE("train: 10 SIGKILLs at random moments leave complete checkpoints, and --resume finishes the same run") {
     const fs::path out = scratch() / "random_kills";
     std::mt19937 gen(20261218);
-    std::uniform_int_distribution<int> delay_us(50'000, 700'000);  // start-up is ~0.3 s, an epoch ~0.2 s
+    std::uniform_int_distribution<int> delay_us(20'000, 450'000);  // start-up ~0.1-0.3 s, an epoch ~0.15 s
     std::pair<long, long> last{-1, -1};
     int during_write = 0, finished = 0;
     for (int k = 0; k < 10; ++k) {
