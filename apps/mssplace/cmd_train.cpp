@@ -2,12 +2,19 @@
 // on a dataset in the OpenPlaceRecognition Oxford layout, writing
 // OUT/log.jsonl (one JSON object per epoch), OUT/best.safetensors and
 // OUT/last.safetensors (weights loadable by `mssplace infer`), and
-// OUT/last.train.safetensors (optimiser state, for --resume).
+// OUT/last.train.safetensors (weights, optimiser state and run position, for
+// --resume). Under `mpirun -np N` (built with MSSPLACE_WITH_MPI) the N processes
+// train one data-parallel run (docs/distributed.md).
 #include <mssplace/core/parallel.hpp>
 #include <mssplace/data/cameras.hpp>
 #include <mssplace/train/bev.hpp>
+#include <mssplace/train/mpi_collective.hpp>
 #include <mssplace/train/unimodal.hpp>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
 #include <sstream>
+#include <thread>
 
 #include "command.hpp"
 
@@ -34,6 +41,7 @@ struct Args {
   // --dataset / kitti-bev (the bev modality)
   std::string dataset = "oxford", sequences = "02,05,06";
   mssplace::BevTrainConfig bev{};
+  long chunk = -1, checkpoint_every = 0;  // -1: by modality (docs/distributed.md, memory model)
 };
 
 std::vector<std::string> split_list(const std::string& s) {
@@ -71,9 +79,12 @@ void run_bev(const Args& a, const CLI::App& app) {
               r.best_val_recall_at_1, r.best_weights.c_str());
 }
 
-void run(const Args& a, const CLI::App& app) {
+void train(const Args& a, const CLI::App& app, mssplace::Collective* comm) {
   using namespace mssplace;
-  if (a.dataset == "kitti-bev") return run_bev(a, app);
+  if (a.dataset == "kitti-bev") {
+    MSSPLACE_CHECK(!comm, ValueError, "train --dataset kitti-bev: data-parallel (mpirun) training of the bev modality is not available yet");
+    return run_bev(a, app);
+  }
   MSSPLACE_CHECK(a.dataset == "oxford" || a.dataset == "nclt", ValueError, "train --dataset ", a.dataset,
                  ": training on raw KITTI scans is not available yet (use kitti-bev, oxford or nclt)");
   if (a.threads > 0) set_num_threads(a.threads);
@@ -97,9 +108,44 @@ void run(const Args& a, const CLI::App& app) {
   c.progress = !a.quiet;
   c.resume = a.resume;
   c.dataset = a.dataset;
+  // LiDAR: ~105 MB of tape per sample, so chunks of 16 keep a step near 2 GB at any batch;
+  // images ~15 MB per sample (chunks of 128); text needs none.
+  c.chunk = a.chunk >= 0 ? a.chunk : c.modality == Modality::lidar ? 16 : c.modality == Modality::text ? 0 : 128;
+  c.checkpoint_every = a.checkpoint_every;
+  c.collective = comm;
+  c.progress = c.progress && (!comm || comm->rank() == 0);
   auto r = train_unimodal(c);
+  if (comm && comm->rank() != 0) return;
   std::printf("trained %s (%d epochs): best validation AR@1 %.4f; weights %s\n", a.modality.c_str(), r.epochs,
               r.best_val_ar_at_1, r.best_weights.c_str());
+}
+
+// Under mpirun (Open MPI sets OMPI_COMM_WORLD_SIZE) each process is a rank of
+// one data-parallel run; an error on any rank is printed with the rank and ends
+// every rank (MPI_Abort), so no rank waits in a collective forever.
+void run(const Args& a, const CLI::App& app) {
+#ifdef MSSPLACE_HAS_MPI
+  if (std::getenv("OMPI_COMM_WORLD_SIZE") || std::getenv("PMIX_RANK")) {
+    static int argc = 0;
+    static char** argv = nullptr;
+    mssplace::MpiSession session(&argc, &argv);
+    mssplace::MpiCollective comm;
+    if (comm.size() > 1) {
+      try {
+        train(a, app, &comm);
+      } catch (const std::exception& e) {
+        const std::string msg = "mssplace train: rank " + std::to_string(comm.rank()) + " of " + std::to_string(comm.size()) +
+                                " failed: " + e.what() + "\n";
+        std::fwrite(msg.data(), 1, msg.size(), stderr);  // one write: ranks' lines do not interleave
+        std::fflush(stderr);
+        std::this_thread::sleep_for(std::chrono::seconds(1));  // lets ranks that failed the same way say so too
+        comm.abort(1);
+      }
+      return;
+    }
+  }
+#endif
+  train(a, app, nullptr);
 }
 
 mssplace::cli::Register reg{{"train", "Train one branch (lidar, image, semantic, text) with the MSSPlace recipe",
@@ -142,6 +188,12 @@ mssplace::cli::Register reg{{"train", "Train one branch (lidar, image, semantic,
                                app.add_option("--frame-stride", b.frame_stride, "bev: train on every k-th frame")->capture_default_str();
                                app.add_option("--val-stride", b.val_stride, "bev: validate on every k-th held-out frame")->capture_default_str();
                                app.add_option("--validate-every", b.validate_every, "bev: validate every k epochs")->capture_default_str();
+                               app.add_option("--chunk", a->chunk,
+                                              "multi-stage step when a batch (or a rank's slice) exceeds this many samples; "
+                                              "bounds memory (0 = never; default: lidar 16, image/semantic 128, text 0)");
+                               app.add_option("--checkpoint-every", a->checkpoint_every,
+                                              "also checkpoint OUT/last every STEPS batches, for --resume mid-epoch (0 = epoch ends only)")
+                                   ->capture_default_str();
                                auto* self = &app;
                                app.callback([a, self] { run(*a, *self); });
                              }}};

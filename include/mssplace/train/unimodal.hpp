@@ -20,6 +20,7 @@
 #include "mssplace/data/augment_cloud.hpp"
 #include "mssplace/data/augment_image.hpp"
 #include "mssplace/data/nclt.hpp"
+#include "mssplace/data/batch_slice.hpp"
 #include "mssplace/data/oxford.hpp"
 #include "mssplace/eval/recall.hpp"
 #include "mssplace/io/run_config.hpp"
@@ -75,6 +76,9 @@ struct UnimodalConfig {
   bool progress = true;
   int validate_every = 1;                          ///< validation AR@1 every k epochs (and after the last)
   std::string resume;                              ///< checkpoint prefix (OUT/last) to continue from
+  index_t chunk = 0;                               ///< multi-stage step above this many samples per rank (0 = never)
+  index_t checkpoint_every = 0;                    ///< mid-epoch checkpoints every k batches (0 = epoch ends only)
+  Collective* collective = nullptr;                ///< data-parallel ranks (nullptr: one process)
 };
 
 struct UnimodalResult {
@@ -250,7 +254,7 @@ inline Tensor<float> describe(UnimodalModel& model, const data::PlaceDataset& ds
 inline io::RunConfig run_config(const UnimodalConfig& c, const data::PlaceDataset& train_ds) {
   io::RunConfig r;
   r.modality = modality_name(c.modality);
-  r.dataset = "oxford";
+  r.dataset = c.dataset.empty() ? "oxford" : c.dataset;
   r.protocol = "opr-ar@n (val split '" + c.val_subset + "', 25 m)";
   if (c.modality != Modality::lidar) r.cameras = c.cameras;
   if (c.modality == Modality::lidar) r.voxel = c.voxel;
@@ -272,10 +276,57 @@ inline io::RunConfig run_config(const UnimodalConfig& c, const data::PlaceDatase
   return r;
 }
 
+/// describe() with the rows split over the ranks and the descriptors gathered (every rank gets all of them).
+inline Tensor<float> describe_sharded(UnimodalModel& model, const data::PlaceDataset& ds,
+                                      const std::vector<std::string>& cams, index_t batch, Collective& comm) {
+  if (comm.size() == 1) return describe(model, ds, cams, batch);
+  const Slice mine = rank_slice(ds.size(), comm.size(), comm.rank());
+  Tensor<float> local = eval::compute_descriptors(mine.size(), [&](index_t b, index_t e) {
+    std::vector<index_t> rows;
+    for (index_t i = mine.begin + b; i < mine.begin + e; ++i) rows.push_back(i);
+    Rng rng(0);
+    auto pb = detail::load_batch(ds, model.modality(), cams, rows, rng, false);
+    Context<float> ctx(Mode::eval);
+    NoGradGuard<float> ng(ctx);
+    return model.forward(ctx, pb).value().clone();
+  }, batch);
+  std::vector<index_t> counts;
+  for (int r = 0; r < comm.size(); ++r) counts.push_back(rank_slice(ds.size(), comm.size(), r).size());
+  Tensor<float> all({ds.size(), model.dim()});
+  MSSPLACE_CHECK(local.numel() == mine.size() * model.dim(), ShapeError, "describe_sharded: rank ", comm.rank(),
+                 " computed ", local.shape().str(), " descriptors for ", mine.size(), " rows");
+  comm.allgather_rows(local.data(), all.data(), counts, model.dim());
+  return all;
+}
+
+/// A hash of everything that must be the same on every rank of a run: the
+/// configuration (less the resume prefix and the communicator) and the rows of both splits.
+inline std::uint64_t run_hash(const UnimodalConfig& c, const data::PlaceDataset& train, const data::PlaceDataset& val) {
+  std::string s = std::string(modality_name(c.modality)) + "|" + c.root + "|" + c.val_subset;
+  for (const auto& cam : c.cameras) s += "|" + cam;
+  for (double v : {c.voxel, c.lr, c.weight_decay, static_cast<double>(c.epochs), static_cast<double>(c.batch_size),
+                   static_cast<double>(c.batch_limit), static_cast<double>(c.dynamic_batch), static_cast<double>(c.augment),
+                   static_cast<double>(c.seed), static_cast<double>(c.max_batches_per_epoch), static_cast<double>(c.chunk),
+                   static_cast<double>(c.validate_every), static_cast<double>(c.text_components)})
+    s += "|" + std::to_string(v);
+  for (int m : c.milestones) s += "|m" + std::to_string(m);
+  for (const auto* ds : {&train, &val})
+    for (index_t i = 0; i < ds->size(); ++i) {
+      const auto& r = ds->row(i);
+      s += "|" + r.track + "," + r.cloud_path + "," + std::to_string(r.northing) + "," + std::to_string(r.easting);
+      for (const auto& [cam, ts] : r.image_ts) s += "," + cam + "=" + ts;
+    }
+  std::uint64_t h = 1469598103934665603ULL;  // FNV-1a
+  for (unsigned char ch : s) h = (h ^ ch) * 1099511628211ULL;
+  return h;
+}
+
 /// Trains one branch; returns the best validation AR@1 and where the checkpoints are.
 inline UnimodalResult train_unimodal(const UnimodalConfig& c) {
   const auto train_ds = open_dataset(c, "train");
   const auto val_ds = open_dataset(c, c.val_subset);
+  const std::uint64_t hash = run_hash(c, train_ds, val_ds);
+  if (c.collective) check_ranks_agree(*c.collective, hash);  // before anything is written
   Rng init(c.seed);
   UnimodalModel model(c.modality, c.cameras, c.voxel, init);
   if (c.modality == Modality::image && !c.init_weights.empty())
@@ -293,7 +344,7 @@ inline UnimodalResult train_unimodal(const UnimodalConfig& c) {
     vocab.fit(docs);
     const index_t k = std::min({c.text_components, vocab.n_features(), static_cast<index_t>(docs.size())});
     model.tfidf().fit(docs, k);
-    if (!c.out_dir.empty()) {
+    if (!c.out_dir.empty() && (!c.collective || c.collective->rank() == 0)) {
       std::filesystem::create_directories(c.out_dir);
       model.tfidf().save(c.out_dir + "/tfidf.safetensors");
     }
@@ -305,10 +356,12 @@ inline UnimodalResult train_unimodal(const UnimodalConfig& c) {
     return detail::load_batch(train_ds, c.modality, c.cameras, rows, rng, c.augment);
   };
   hooks.forward = [&](Context<float>& ctx, const data::PlaceBatch& b) { return model.forward(ctx, b); };
+  hooks.slice = [](const data::PlaceBatch& b, index_t begin, index_t end) { return data::slice_batch(b, begin, end); };
   UnimodalResult r;
   // The trainer keeps `best` on a strict improvement; keep that epoch's descriptors the same way.
   hooks.validate = [&]() {
-    Tensor<float> d = describe(model, val_ds, c.cameras, c.eval_batch);
+    Tensor<float> d = describe_sharded(model, val_ds, c.cameras, c.eval_batch,
+                                       c.collective ? *c.collective : local_collective());
     const double ar = eval::evaluate(places, d).ar_at(1);
     if (ar > r.best_val_ar_at_1) r.best_val_ar_at_1 = ar, r.best_val_descriptors = std::move(d);
     return ar;
@@ -316,7 +369,10 @@ inline UnimodalResult train_unimodal(const UnimodalConfig& c) {
   TrainerOptions to{.epochs = c.epochs, .milestones = c.milestones, .seed = c.seed, .out_dir = c.out_dir,
                     .progress = c.progress, .max_batches_per_epoch = c.max_batches_per_epoch,
                     .label = std::string(modality_name(c.modality)), .validate_every = c.validate_every,
-                    .metadata = {{io::RunConfig::metadata_key, run_config(c, train_ds).to_json().dump()}}};
+                    .metadata = {{io::RunConfig::metadata_key, run_config(c, train_ds).to_json().dump()}},
+
+                    .chunk = c.chunk, .checkpoint_every = c.checkpoint_every, .collective = c.collective,
+                    .run_hash = hash};
   auto finish = [&](auto& trainer) {
     if (!c.resume.empty()) trainer.resume(c.resume);
     trainer.fit(detail::positions_of(train_ds), hooks);
