@@ -2,7 +2,7 @@
 // skipped when ../shared/data is absent): raw-pixel and file-descriptor evaluation with the
 // JSON contract, describe on raw image files against the library, the run configuration
 // read from the weights, and the refusals (a contradicting flag, an unknown sequence, weights
-// without a configuration, clouds for a BEV model, a bad layout for train) with nothing
+// without a configuration, raw scans for a BEV model (rasterised), a bad layout for train) with nothing
 // half-written.
 #include <doctest/doctest.h>
 
@@ -21,6 +21,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include "apps/cli_run.hpp"
 #include "support/testing.hpp"
 
 using namespace mssplace;
@@ -28,35 +29,8 @@ namespace fs = std::filesystem;
 
 namespace {
 
-struct Run {
-  int rc = -1;
-  std::string log;
-};
-
-const fs::path& scratch() {
-  static const struct Dir {
-    fs::path p = fs::temp_directory_path() / ("mssplace_describe_" + std::to_string(::getpid()));
-    Dir() { fs::create_directories(p); }
-    ~Dir() {
-      std::error_code ec;
-      fs::remove_all(p, ec);
-    }
-  } dir;
-  return dir.p;
-}
-
-Run cli(const std::string& args) {
-  const fs::path log = scratch() / "cli.log";
-  const std::string cmd = std::string("\"") + MSSPLACE_CLI + "\" " + args + " > \"" + log.string() + "\" 2>&1";
-  Run r;
-  const int st = std::system(cmd.c_str());
-  r.rc = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  std::ifstream f(log);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  r.log = ss.str();
-  return r;
-}
+using apps_testing::cli;
+using apps_testing::scratch;
 
 std::string q(const fs::path& p) { return "\"" + p.string() + "\""; }
 

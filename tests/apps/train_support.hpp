@@ -20,21 +20,12 @@
 #include <thread>
 #include <vector>
 
+#include "apps/cli_run.hpp"
+
 namespace train_test {
 namespace fs = std::filesystem;
 
-/// A scratch folder per test binary run (removed at exit).
-inline const fs::path& scratch() {
-  static const struct Dir {
-    fs::path p = fs::temp_directory_path() / ("mssplace_train_" + std::to_string(::getpid()));
-    Dir() { fs::create_directories(p); }
-    ~Dir() {
-      std::error_code ec;
-      fs::remove_all(p, ec);
-    }
-  } dir;
-  return dir.p;
-}
+using apps_testing::scratch;
 
 struct Child {
   pid_t pid = -1;

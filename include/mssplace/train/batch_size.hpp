@@ -47,4 +47,15 @@ struct FixedBatchSize {
 
 static_assert(BatchSizePolicy<DynamicBatchSize> && BatchSizePolicy<FixedBatchSize>);
 
+/// Calls f with the policy a recipe's flags name (the two policies are different types,
+/// so a run-time choice picks which instantiation runs): DynamicBatchSize growing from
+/// `initial` up to `limit`, or FixedBatchSize{initial}.
+template <class F>
+void with_batch_size_policy(bool dynamic, index_t initial, index_t limit, F&& f) {
+  if (dynamic)
+    f(DynamicBatchSize({.initial = initial, .limit = limit}));
+  else
+    f(FixedBatchSize{initial});
+}
+
 }  // namespace mssplace

@@ -272,14 +272,10 @@ BevTrainResult train_bev_model(const BevTrainConfig& c, Model& model) {
     r.epochs = trainer.epoch();
     r.history = trainer.history();
   };
-  if (c.dynamic_batch) {
-    Trainer trainer(model, adam, DynamicBatchSize({.initial = c.batch_size, .limit = c.batch_limit}), BatchHardMiner{},
-                    TripletMarginLoss<>{}, to);
+  with_batch_size_policy(c.dynamic_batch, c.batch_size, c.batch_limit, [&](auto bs) {
+    Trainer trainer(model, adam, bs, BatchHardMiner{}, TripletMarginLoss<>{}, to);
     finish(trainer);
-  } else {
-    Trainer trainer(model, adam, FixedBatchSize{c.batch_size}, BatchHardMiner{}, TripletMarginLoss<>{}, to);
-    finish(trainer);
-  }
+  });
   if (!c.out_dir.empty()) r.best_weights = c.out_dir + "/best.safetensors", r.last_weights = c.out_dir + "/last.safetensors";
   return r;
 }

@@ -382,14 +382,10 @@ inline UnimodalResult train_unimodal(const UnimodalConfig& c) {
     r.epochs = trainer.epoch();
     r.history = trainer.history();
   };
-  if (c.dynamic_batch) {
-    Trainer trainer(model, adam, DynamicBatchSize({.initial = c.batch_size, .limit = c.batch_limit}), BatchHardMiner{},
-                    TripletMarginLoss<>{}, to);
+  with_batch_size_policy(c.dynamic_batch, c.batch_size, c.batch_limit, [&](auto bs) {
+    Trainer trainer(model, adam, bs, BatchHardMiner{}, TripletMarginLoss<>{}, to);
     finish(trainer);
-  } else {
-    Trainer trainer(model, adam, FixedBatchSize{c.batch_size}, BatchHardMiner{}, TripletMarginLoss<>{}, to);
-    finish(trainer);
-  }
+  });
   r.dim = model.dim();
   if (!c.out_dir.empty()) {
     r.best_weights = c.out_dir + "/best.safetensors";
