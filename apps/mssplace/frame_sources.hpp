@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include <mssplace/data/bev_raster.hpp>
 #include <mssplace/data/cameras.hpp>
 #include <mssplace/data/kitti.hpp>
 #include <mssplace/data/kitti_bev.hpp>
@@ -114,9 +115,26 @@ inline std::vector<data::Image8> bev_images(const SourceArgs& a, const io::RunCo
     for (const auto& p : list_files(a.images, {".png"}, "PNG")) out.push_back(data::read_image(p, {.channels = 1, .width = w, .height = h}));
     return out;
   }
-  if (!a.clouds.empty() || a.dataset == "kitti")
-    fail<ValueError>(rc.source, ": a bev model given raw clouds needs the BEV rasteriser (data/bev_raster.hpp), ",
-                     "which is not available in this build; pass BEV images (--dataset kitti-bev or --images)");
+  if (!a.clouds.empty() || a.dataset == "kitti") {  // raw scans: rasterised like BEVPlace's images first
+    std::vector<std::string> files;
+    data::CloudFormat fmt = data::CloudFormat::f32_xyzr;
+    if (!a.clouds.empty()) {
+      files = list_files(a.clouds, {".bin"}, "cloud (.bin)");
+      fmt = cloud_format(a.cloud_format);
+    } else {
+      MSSPLACE_CHECK(!a.sequence.empty(), ValueError, "--dataset kitti needs --sequence");
+      data::KittiSequence s(kitti_sequence_dir(a.data, a.sequence));
+      for (index_t i = 0; i < s.size(); ++i) files.push_back(s.scan_path(i));
+    }
+    const data::BevRasterOptions ro{};
+    std::vector<data::Image8> out;
+    for (const auto& f : files) {
+      out.push_back(data::rasterise_bev(data::read_cloud(f, fmt), ro));
+      MSSPLACE_CHECK(out.back().width == w && out.back().height == h, ValueError, f, ": rasterised to ",
+                     out.back().width, "x", out.back().height, " but the weights expect ", w, "x", h, " BEV images");
+    }
+    return out;
+  }
   MSSPLACE_CHECK(a.dataset == "kitti-bev", ValueError, rc.source, ": bev weights describe BEV images, not the ", a.dataset,
                  " dataset (use --dataset kitti-bev, --images DIR or --clouds DIR)");
   MSSPLACE_CHECK(!a.sequence.empty(), ValueError, "--dataset kitti-bev needs --sequence");

@@ -5,6 +5,7 @@
 #include "mssplace/data/augment_cloud.hpp"
 #include "mssplace/data/augment_image.hpp"
 #include "mssplace/data/augment_bev.hpp"
+#include "mssplace/data/bev_raster.hpp"
 #include "mssplace/data/cameras.hpp"
 #include "mssplace/data/cloud_batch.hpp"
 #include "mssplace/data/cloud_io.hpp"

@@ -12,6 +12,7 @@
 #include <mssplace/io/safetensors.hpp>
 #include <mssplace/io/state_dict.hpp>
 #include <mssplace/models/raw_pixels.hpp>
+#include <mssplace/data/bev_raster.hpp>
 #include <mssplace/train/bev.hpp>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -153,8 +154,27 @@ TEST_CASE("describe: raw BEV image files with the weights' configuration, and re
   CHECK(r.log.find("no run configuration") != std::string::npos);
   r = cli("describe --clouds " + q(imgs) + " --weights " + q(w) + " --output " + q(never));
   CHECK(r.rc != 0);
-  CHECK(r.log.find("rasteriser") != std::string::npos);
+  CHECK(r.log.find("no cloud (.bin) files") != std::string::npos);
   CHECK(!fs::exists(never));
+}
+
+TEST_CASE("describe: a BEV model on raw KITTI scans rasterises them first") {
+  const std::string scans = testing::shared_data("overlaptransformer_kitti00_scans/demo/scans");
+  if (scans.empty()) {
+    MESSAGE("skipped: ../shared/data/overlaptransformer_kitti00_scans is absent");
+    return;
+  }
+  const fs::path w = bev_weights(true), out = scratch() / "clouds.safetensors";
+  auto r = cli("describe --clouds " + q(scans) + " --cloud-format kitti --weights " + q(w) + " --output " + q(out));
+  REQUIRE_MESSAGE(r.rc == 0, r.log);
+  const auto d = io::SafeTensors::load(out.string()).get<float>("descriptors");
+  CHECK(d.shape() == Shape{3, 256});
+  std::vector<data::Image8> imgs;
+  for (const char* f : {"000000.bin", "000005.bin", "000015.bin"})
+    imgs.push_back(data::rasterise_bev(data::read_cloud(scans + "/" + f, data::CloudFormat::f32_xyzr)));
+  Rng rng(5);
+  BevModel<float> m(rng);
+  CHECK(testing::max_rel_diff(d, describe_bev(m, imgs, {.pool = 8}), 1e-5) < 1e-4);
 }
 
 TEST_CASE("train --dataset kitti-bev: a bad layout fails before training and writes nothing") {
