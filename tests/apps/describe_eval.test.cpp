@@ -14,6 +14,7 @@
 #include <mssplace/io/safetensors.hpp>
 #include <mssplace/io/state_dict.hpp>
 #include <mssplace/models/raw_pixels.hpp>
+#include <mssplace/data/bev_raster.hpp>
 #include <mssplace/train/bev.hpp>
 #include <nlohmann/json.hpp>
 #include <sstream>
