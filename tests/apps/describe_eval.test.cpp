@@ -6,7 +6,6 @@
 // half-written.
 #include <doctest/doctest.h>
 
-#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <mssplace/io/safetensors.hpp>
@@ -15,47 +14,18 @@
 #include <mssplace/data/bev_raster.hpp>
 #include <mssplace/train/bev.hpp>
 #include <nlohmann/json.hpp>
-#include <sstream>
 #include <string>
-#include <sys/wait.h>
 #include <unistd.h>
 
+#include "apps/cli_run.hpp"
 #include "support/testing.hpp"
 
 using namespace mssplace;
+using apps_testing::cli;
+using apps_testing::scratch;
 namespace fs = std::filesystem;
 
 namespace {
-
-struct Run {
-  int rc = -1;
-  std::string log;
-};
-
-const fs::path& scratch() {
-  static const struct Dir {
-    fs::path p = fs::temp_directory_path() / ("mssplace_describe_" + std::to_string(::getpid()));
-    Dir() { fs::create_directories(p); }
-    ~Dir() {
-      std::error_code ec;
-      fs::remove_all(p, ec);
-    }
-  } dir;
-  return dir.p;
-}
-
-Run cli(const std::string& args) {
-  const fs::path log = scratch() / "cli.log";
-  const std::string cmd = std::string("\"") + MSSPLACE_CLI + "\" " + args + " > \"" + log.string() + "\" 2>&1";
-  Run r;
-  const int st = std::system(cmd.c_str());
-  r.rc = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  std::ifstream f(log);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  r.log = ss.str();
-  return r;
-}
 
 std::string q(const fs::path& p) { return "\"" + p.string() + "\""; }
 
