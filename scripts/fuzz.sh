@@ -14,10 +14,8 @@ SECONDS_EACH=${1:-600}
 shift || true
 OUT=${FUZZ_DIR:-build-fuzz}
 CXX_FUZZ=${CXX_FUZZ:-clang++}
-# The harness list. Two parsers are still being written on other branches and get their harness here when they land:
-#   fuzz_bevplace_pose  (BEVPlace pose.txt, data/ kitti-bev dataset)   -- pending
-#   fuzz_run_config     (run-config JSON, io/run_config.hpp)           -- pending
-HARNESSES=(fuzz_safetensors fuzz_npy fuzz_csv_data fuzz_csv_eval fuzz_cloud fuzz_image fuzz_json fuzz_kitti
+# The harness list (one per parser entry point, docs/reliability.md).
+HARNESSES=(fuzz_safetensors fuzz_npy fuzz_csv_data fuzz_csv_eval fuzz_cloud fuzz_image fuzz_json fuzz_kitti fuzz_bevplace_pose fuzz_run_config
            fuzz_tokenizer)
 if (($#)); then HARNESSES=("$@"); fi
 mkdir -p "$OUT"

@@ -2,7 +2,7 @@
 // entries, "__metadata__") given as plain JSON text, with the data section after
 // the first NUL byte, and the metadata-driven TF-IDF+PCA model configuration
 // (format, version, n_samples). Uses tests/fuzz/fuzz_json.dict.
-// The run-config JSON (io/run_config.hpp) gets its own harness, fuzz_run_config, when it lands.
+// The run-config JSON (io/run_config.hpp) has its own harness, fuzz_run_config.
 #include <mssplace/io/safetensors.hpp>
 #include <mssplace/text/tfidf_pca.hpp>
 

@@ -21,6 +21,25 @@
 
 namespace mssplace::data {
 
+/// BEVPlace's pose.txt text: one 3x4 row-major pose per frame (12 numbers a line; one
+/// trailing empty line allowed); the place position is (column 3, column 7) = (x, y) in metres.
+/// `path` names the file in messages.
+inline std::vector<Position> parse_bevplace_poses(const std::string& text, const std::string& path) {
+  std::vector<Position> out;
+  const auto lines = detail::lines_of_text(text);
+  for (std::size_t i = 0; i < lines.size(); ++i) {
+    const auto v = detail::parse_numbers(lines[i], path, i + 1);
+    if (v.empty()) {
+      MSSPLACE_CHECK(i + 1 == lines.size(), IoError, path, ": line ", i + 1, " is empty (one pose per frame)");
+      continue;
+    }
+    MSSPLACE_CHECK(v.size() == 12, IoError, path, ": line ", i + 1, " has ", v.size(), " numbers, expected 12");
+    out.push_back(Position{v[3], v[7]});
+  }
+  MSSPLACE_CHECK(!out.empty(), IoError, path, ": no poses");
+  return out;
+}
+
 struct KittiBevOptions {
   int width = 151, height = 151;  ///< expected image size (0 = any, but every image of a sequence must agree)
 };
@@ -36,17 +55,7 @@ class KittiBevSequence {
     const std::string pose_path = dir_ + "/pose.txt";
     MSSPLACE_CHECK(fs::is_regular_file(pose_path), IoError, pose_path, ": missing pose file");
     MSSPLACE_CHECK(fs::is_directory(dir_ + "/imgs"), IoError, dir_, "/imgs: missing image directory");
-    const auto lines = detail::lines_of(pose_path);
-    for (std::size_t i = 0; i < lines.size(); ++i) {
-      const auto v = detail::parse_numbers(lines[i], pose_path, i + 1);
-      if (v.empty()) {
-        MSSPLACE_CHECK(i + 1 == lines.size(), IoError, pose_path, ": line ", i + 1, " is empty (one pose per frame)");
-        continue;
-      }
-      MSSPLACE_CHECK(v.size() == 12, IoError, pose_path, ": line ", i + 1, " has ", v.size(), " numbers, expected 12");
-      pos_.push_back({v[3], v[7]});
-    }
-    MSSPLACE_CHECK(!pos_.empty(), IoError, pose_path, ": no poses");
+    pos_ = parse_bevplace_poses(io::read_file(pose_path), pose_path);
     index_t images = 0;
     for (const auto& e : fs::directory_iterator(dir_ + "/imgs"))
       if (e.path().extension() == ".png") ++images;
