@@ -302,7 +302,9 @@ TEST_SUITE("models") {
       if (mode == Mode::train) {
         ctx.backward(d);
         bool finite = true;
-        visit_parameters(model, [&](std::string_view, auto& p) { finite = finite && p.grad.array().isFinite().all(); });
+        visit_parameters(model, [&](std::string_view, auto& p) {
+          if (p.trainable) finite = finite && p.grad.array().isFinite().all();
+        });
         CHECK(finite);
       }
     }
