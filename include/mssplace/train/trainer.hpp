@@ -65,11 +65,12 @@ struct EpochLog {
   int epoch = 0;
   double loss = 0, non_zero_rate = 0, lr = 0, val_ar_at_1 = -1, seconds = 0;
   index_t batch_size = 0, batches = 0;
+  index_t skipped_batches = 0;  ///< batches the sampler dropped: no anchor with both a positive and a negative
   double mean_pos_dist = 0, mean_neg_dist = 0;
   double comm_seconds = 0;  ///< of `seconds`, spent in collective calls (data-parallel runs)
   nlohmann::json json() const {
     return {{"comm_seconds", comm_seconds}, {"epoch", epoch}, {"loss", loss}, {"non_zero_rate", non_zero_rate}, {"batch_size", batch_size},
-            {"lr", lr}, {"val_ar_at_1", val_ar_at_1}, {"batches", batches}, {"seconds", seconds},
+            {"lr", lr}, {"val_ar_at_1", val_ar_at_1}, {"batches", batches}, {"skipped_batches", skipped_batches}, {"seconds", seconds},
             {"mean_pos_dist", mean_pos_dist}, {"mean_neg_dist", mean_neg_dist}};
   }
 };
@@ -133,6 +134,7 @@ class Trainer {
     EpochLog log;
     log.epoch = e;
     log.batch_size = pos_.batch_size;
+    log.skipped_batches = sampler.skipped_batches();
     log.lr = opt_.lr();
     std::optional<Progress> bar;
     if (o_.progress && comm().rank() == 0)
