@@ -104,9 +104,9 @@ TEST_SUITE("apps") {
       if (!fs::exists(out / "last.train.safetensors")) continue;  // killed before the first checkpoint
       if (has_temporary(out)) ++during_write;
       const auto st = position(out / "last.train.safetensors");
-      const auto w = position(out / "last.safetensors");
       CHECK(st >= last);  // the previous or a later complete version, never an older or a torn one
-      CHECK(w <= st);     // weights are written after the state: the same version or the one before
+      if (fs::exists(out / "last.safetensors"))  // written after the state (absent after a kill between the first two)
+        CHECK(position(out / "last.safetensors") <= st);
       if (fs::exists(out / "best.safetensors")) (void)position(out / "best.safetensors");
       (void)SafeTensors::load((out / "tfidf.safetensors").string());
       if (fs::exists(out / "log.jsonl")) {

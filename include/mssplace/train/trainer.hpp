@@ -175,8 +175,8 @@ class Trainer {
     if (writes()) {
       // best before last: a kill in between redoes the epoch and writes the same best again
       if (improved || !hooks.validate || (e == o_.epochs && best_before < 0)) save_weights(o_.out_dir + "/best.safetensors");
+      append_log(log);  // before the checkpoint: a kill in between leaves a line that resume drops and rewrites
       save_checkpoint(o_.out_dir + "/last");
-      append_log(log);  // after the checkpoint: resume drops log lines the checkpoint does not cover
     }
     return log;
   }
