@@ -21,6 +21,36 @@ namespace {
 
 void write_text(const fs::path& p, const std::string& s) { std::ofstream(p, std::ios::binary) << s; }
 
+/// Runs the CLI with RLIMIT_FSIZE = limit bytes (SIGXFSZ ignored: a write past it fails with
+/// EFBIG). Its output goes through a pipe, which the limit does not cut, so the error is read whole.
+Exit run_with_file_limit(const std::vector<std::string>& argv, long long limit) {
+  int fds[2];
+  REQUIRE(::pipe(fds) == 0);
+  const pid_t pid = ::fork();
+  REQUIRE(pid >= 0);
+  if (pid == 0) {
+    ::close(fds[0]);
+    ::dup2(fds[1], 1), ::dup2(fds[1], 2);
+    ::signal(SIGXFSZ, SIG_IGN);
+    const rlimit rl{static_cast<rlim_t>(limit), static_cast<rlim_t>(limit)};
+    ::setrlimit(RLIMIT_FSIZE, &rl);
+    std::vector<char*> a;
+    for (const auto& x : argv) a.push_back(const_cast<char*>(x.c_str()));
+    a.push_back(nullptr);
+    ::execv(a[0], a.data());
+    ::_exit(127);
+  }
+  ::close(fds[1]);
+  Exit e;
+  char buf[4096];
+  for (ssize_t n; (n = ::read(fds[0], buf, sizeof buf)) > 0;) e.log.append(buf, static_cast<std::size_t>(n));
+  ::close(fds[0]);
+  int st = 0;
+  ::waitpid(pid, &st, 0);
+  e.rc = WIFEXITED(st) ? WEXITSTATUS(st) : -WTERMSIG(st);
+  return e;
+}
+
 bool has_temporaries(const fs::path& dir) {
   for (const auto& e : fs::recursive_directory_iterator(dir))
     if (e.path().filename().string().find(".tmp.") != std::string::npos) return true;
@@ -40,9 +70,9 @@ TEST_CASE("outputs: a full disk stops describe and eval --json, the previous out
   // eval --json: the JSON (a few hundred bytes) does not fit in 32 bytes
   const fs::path json = dir / "r.json";
   write_text(json, "previous");
-  Exit e = run({MSSPLACE_CLI, "eval", "--dataset", "kitti-bev", "--data", root, "--sequence", "06", "--raw-pixels",
-                "--json", json.string()},
-               120, 32);
+  Exit e = run_with_file_limit({MSSPLACE_CLI, "eval", "--dataset", "kitti-bev", "--data", root, "--sequence", "06",
+                                "--raw-pixels", "--json", json.string()},
+                               32);
   CHECK(e.rc != 0);
   CHECK_MESSAGE(e.log.find(json.string()) != std::string::npos, e.log);
   CHECK_MESSAGE(e.log.find("File too large") != std::string::npos, e.log);
@@ -63,8 +93,8 @@ TEST_CASE("outputs: a full disk stops describe and eval --json, the previous out
   const fs::path w = dir / "bev.safetensors", out = dir / "d.safetensors";
   st.save(w.string());
   write_text(out, "previous");
-  e = run({MSSPLACE_CLI, "describe", "--images", imgs.string(), "--weights", w.string(), "--output", out.string()}, 120,
-          1024);
+  e = run_with_file_limit(
+      {MSSPLACE_CLI, "describe", "--images", imgs.string(), "--weights", w.string(), "--output", out.string()}, 1024);
   CHECK(e.rc != 0);
   CHECK_MESSAGE(e.log.find(out.string()) != std::string::npos, e.log);
   CHECK(slurp(out) == "previous");
@@ -75,22 +105,15 @@ TEST_CASE("outputs: a full disk stops describe and eval --json, the previous out
   CHECK(io::SafeTensors::load(out.string()).get<float>("descriptors").shape() == Shape{3, 256});
 }
 
-TEST_CASE("outputs: a full disk stops synth, no file half-written and no synth_meta.json") {
+TEST_CASE("outputs: a full disk stops synth at its first write, nothing left under a final name") {
   const fs::path out = scratch() / "full_synth";
-  const Exit e = run({MSSPLACE_CLI, "synth", "--preset", "tiny", "--out", out.string()}, 300, 4096);
+  const Exit e = run_with_file_limit({MSSPLACE_CLI, "synth", "--preset", "tiny", "--out", out.string()}, 4096);
   CHECK(e.rc != 0);
   CHECK_MESSAGE(e.log.find("File too large") != std::string::npos, e.log);
   REQUIRE(fs::exists(out));
   CHECK(!fs::exists(out / "synth_meta.json"));  // written last: its absence marks the world incomplete
   CHECK(!has_temporaries(out));
-  // every file that is there is complete: byte-identical to the same world written with room
-  const fs::path& full = tiny_world();
-  int present = 0;
-  for (const auto& f : fs::recursive_directory_iterator(out))
-    if (f.is_regular_file()) {
-      const fs::path rel = fs::relative(f.path(), out);
-      CHECK_MESSAGE(slurp(f.path()) == slurp(full / rel), rel.string());
-      ++present;
-    }
-  MESSAGE(present, " files written before the disk was full");
+  // the clouds (96 KiB each) are the first files written and the largest: the first one fails
+  CHECK_MESSAGE(e.log.find(".bin: write failed") != std::string::npos, e.log);
+  for (const auto& f : fs::recursive_directory_iterator(out)) CHECK_MESSAGE(!f.is_regular_file(), f.path().string());
 }
