@@ -5,7 +5,7 @@ BIN=${1:-build/mssplace}
 echo "# Command-line reference"; echo
 echo "Generated from \`mssplace <command> --help\` (\`bash tools/gen_cli_doc.sh > docs/cli.md\` refreshes it)."; echo
 echo '```'; "$BIN" --help; echo '```'
-for c in demo synth train describe assemble infer eval prepare text; do
+for c in demo synth train describe assemble infer info eval prepare text; do
   echo; echo "## mssplace $c"; echo; echo '```'; "$BIN" "$c" --help 2>&1; echo '```'
 done
 cat <<'NOTES'
