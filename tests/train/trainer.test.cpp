@@ -156,7 +156,7 @@ TEST_SUITE("train") {
     }
   }
 
-  TEST_CASE("trainer: checkpoint_every saves mid-epoch; a run stopped mid-epoch resumes to bitwise the same weights") {
+  TEST_CASE("trainer: checkpoint_every saves mid-epoch, and a run stopped mid-epoch resumes to bitwise the same weights") {
     const Toy train = make_toy(40, 3, 5, 0.8), test = make_toy(40, 2, 6, 0.8);
     const auto dir = std::filesystem::temp_directory_path() / "mssplace_midepoch_test";
     std::filesystem::remove_all(dir);
