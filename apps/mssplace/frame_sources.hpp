@@ -107,6 +107,25 @@ inline std::vector<std::string> camera_list(const std::string& s, data::DatasetK
   return s.empty() ? data::camera_set("F", k) : data::camera_set(s, k);
 }
 
+/// The raw scans of the source in order: every .bin of --clouds DIR (in --cloud-format), or the
+/// velodyne scans of a KITTI odometry sequence (--dataset kitti --sequence S).
+struct ScanFiles {
+  std::vector<std::string> files;
+  data::CloudFormat format = data::CloudFormat::f32_xyzr;
+};
+inline ScanFiles scan_files(const SourceArgs& a) {
+  ScanFiles f;
+  if (!a.clouds.empty()) {
+    f.files = list_files(a.clouds, {".bin"}, "cloud (.bin)");
+    f.format = cloud_format(a.cloud_format);
+    return f;
+  }
+  MSSPLACE_CHECK(!a.sequence.empty(), ValueError, "--dataset kitti needs --sequence");
+  data::KittiSequence s(kitti_sequence_dir(a.data, a.sequence));
+  for (index_t i = 0; i < s.size(); ++i) f.files.push_back(s.scan_path(i));
+  return f;
+}
+
 /// Raw scans (--clouds DIR or a KITTI odometry sequence) rasterised to BEV images with the
 /// rasteriser parameters the weights were trained with (config bev.raster; BEVPlace's defaults
 /// when absent), in file order. Parallel over scans; the first error is rethrown.
@@ -116,16 +135,9 @@ inline std::vector<data::Image8> rasterised_clouds(const SourceArgs& a, const io
                                         : data::BevRasterOptions{};
   MSSPLACE_CHECK(ro.side() == w && ro.side() == h, ValueError, rc.source, ": the rasteriser gives ", ro.side(), "x",
                  ro.side(), " images but the model was trained on ", w, "x", h);
-  std::vector<std::string> files;
-  data::CloudFormat fmt = data::CloudFormat::f32_xyzr;
-  if (!a.clouds.empty()) {
-    files = list_files(a.clouds, {".bin"}, "cloud (.bin)");
-    fmt = cloud_format(a.cloud_format);
-  } else {
-    MSSPLACE_CHECK(!a.sequence.empty(), ValueError, "--dataset kitti needs --sequence");
-    data::KittiSequence s(kitti_sequence_dir(a.data, a.sequence));
-    for (index_t i = 0; i < s.size(); ++i) files.push_back(s.scan_path(i));
-  }
+  const ScanFiles scans = scan_files(a);
+  const auto& files = scans.files;
+  const data::CloudFormat fmt = scans.format;
   std::vector<data::Image8> out(files.size());
   std::vector<std::exception_ptr> err(files.size());
   parallel_for(0, static_cast<std::int64_t>(files.size()), [&](std::int64_t i) {
@@ -192,15 +204,12 @@ inline Tensor<float> describe_source(const SourceArgs& a) {
   // Raw files or a KITTI sequence: the clouds / images one by one, in order.
   std::vector<std::string> files;
   data::CloudFormat fmt = data::CloudFormat::f32_xyzr;
-  if (!a.clouds.empty()) {
-    files = list_files(a.clouds, {".bin"}, "cloud (.bin)");
-    fmt = cloud_format(a.cloud_format);
-  } else if (!a.images.empty()) {
+  if (!a.images.empty() && a.clouds.empty()) {
     files = list_files(a.images, {".png", ".jpg"}, "image");
-  } else if (a.dataset == "kitti") {
-    MSSPLACE_CHECK(!a.sequence.empty(), ValueError, "--dataset kitti needs --sequence");
-    data::KittiSequence s(kitti_sequence_dir(a.data, a.sequence));
-    for (index_t i = 0; i < s.size(); ++i) files.push_back(s.scan_path(i));
+  } else if (!a.clouds.empty() || a.dataset == "kitti") {
+    ScanFiles scans = scan_files(a);
+    files = std::move(scans.files);
+    fmt = scans.format;
   }
   if (!files.empty()) {
     MSSPLACE_CHECK(m == Modality::lidar ? a.images.empty() : a.clouds.empty() && a.dataset != "kitti", ValueError,
