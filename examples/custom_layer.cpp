@@ -9,7 +9,7 @@
 #include <cstring>
 #include <mssplace/autograd/gradcheck.hpp>
 #include <mssplace/compose/sequential.hpp>
-#include <mssplace/core/concepts.hpp>
+#include <mssplace/contracts/layer.hpp>
 #include <mssplace/layers/linear.hpp>
 #include <mssplace/ops/elementwise.hpp>
 #include <mssplace/optim/adam.hpp>

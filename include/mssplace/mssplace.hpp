@@ -3,6 +3,8 @@
 // (mssplace/ops/conv2d.hpp, ...) stay usable and are faster to compile.
 #include "mssplace/version.hpp"
 #include "mssplace/core.hpp"
+#include "mssplace/autograd.hpp"
+#include "mssplace/contracts.hpp"
 #include "mssplace/ops.hpp"
 #include "mssplace/layers.hpp"
 #include "mssplace/compose.hpp"

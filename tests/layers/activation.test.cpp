@@ -1,6 +1,6 @@
 #include <doctest/doctest.h>
 
-#include <mssplace/core/concepts.hpp>
+#include <mssplace/contracts/layer.hpp>
 #include <mssplace/layers/activation.hpp>
 
 #include "layers/layer_golden.hpp"

@@ -1,7 +1,7 @@
 #include <doctest/doctest.h>
 
 #include <map>
-#include <mssplace/core/concepts.hpp>
+#include <mssplace/contracts/layer.hpp>
 #include <mssplace/io/state_dict.hpp>
 #include <limits>
 #include <mssplace/data/cloud_batch.hpp>

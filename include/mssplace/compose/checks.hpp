@@ -7,7 +7,7 @@
 #include <cstddef>
 #include <type_traits>
 
-#include "mssplace/core/concepts.hpp"
+#include "mssplace/contracts/layer.hpp"
 
 namespace mssplace::detail {
 

@@ -2,7 +2,7 @@
 // Identity<V>: the layer that returns its input (Residual's default shortcut
 // and post-op). V is the value type (Var<T>, or a sparse tensor type).
 #include "mssplace/autograd/context.hpp"
-#include "mssplace/core/concepts.hpp"
+#include "mssplace/contracts/layer.hpp"
 
 namespace mssplace {
 

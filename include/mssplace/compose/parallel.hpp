@@ -14,17 +14,13 @@
 
 #include "mssplace/compose/checks.hpp"
 #include "mssplace/compose/named.hpp"
-#include "mssplace/core/concepts.hpp"
+#include "mssplace/contracts/layer.hpp"
+#include "mssplace/contracts/metric_learning.hpp"
 #include "mssplace/ops/elementwise.hpp"
 
 namespace mssplace {
 
-/// F combines a list of X into F::output_type.
-template <class F, class X>
-concept Fusion = requires(F& f, Context<scalar_of_t<X>>& ctx, const std::vector<X>& xs) {
-  typename F::output_type;
-  { f.forward(ctx, xs) } -> std::same_as<typename F::output_type>;
-};
+// The Fusion concept: contracts/metric_learning.hpp.
 
 /// Elementwise sum of same-shape inputs (opr.modules.Add).
 template <class T = float>

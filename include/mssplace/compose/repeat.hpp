@@ -9,7 +9,7 @@
 #include <utility>
 
 #include "mssplace/compose/checks.hpp"
-#include "mssplace/core/concepts.hpp"
+#include "mssplace/contracts/layer.hpp"
 
 namespace mssplace {
 

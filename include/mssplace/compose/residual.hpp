@@ -12,7 +12,7 @@
 #include "mssplace/compose/checks.hpp"
 #include "mssplace/compose/identity.hpp"
 #include "mssplace/compose/named.hpp"
-#include "mssplace/core/concepts.hpp"
+#include "mssplace/contracts/layer.hpp"
 #include "mssplace/ops/elementwise.hpp"
 
 namespace mssplace {

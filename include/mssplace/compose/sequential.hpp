@@ -14,7 +14,7 @@
 
 #include "mssplace/compose/checks.hpp"
 #include "mssplace/compose/named.hpp"
-#include "mssplace/core/concepts.hpp"
+#include "mssplace/contracts/layer.hpp"
 
 namespace mssplace {
 

@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "mssplace/autograd/context.hpp"
-#include "mssplace/core/concepts.hpp"
+#include "mssplace/contracts/layer.hpp"
 #include "mssplace/fusion/add.hpp"
 #include "mssplace/fusion/concat.hpp"
 #include "mssplace/layers/self_attention.hpp"

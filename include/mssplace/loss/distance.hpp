@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "mssplace/autograd/context.hpp"
+#include "mssplace/contracts/metric_learning.hpp"
 #include "mssplace/core/parallel.hpp"
 #include "mssplace/loss/distance_kernel.hpp"
 
@@ -179,5 +180,7 @@ struct EuclideanDistance {
     for (std::size_t t = 0; t < i.size(); ++t) out[static_cast<index_t>(t)] = (m.row(i[t]) - m.row(j[t])).norm();
   }
 };
+
+static_assert(check_distance<EuclideanDistance>());
 
 }  // namespace mssplace

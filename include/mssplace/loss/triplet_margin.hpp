@@ -11,38 +11,24 @@
 #include <utility>
 #include <vector>
 
+#include "mssplace/contracts/metric_learning.hpp"
 #include "mssplace/loss/distance.hpp"
-#include "mssplace/mining/batch_hard.hpp"
 
 namespace mssplace {
 
-/// What a loss reports to the trainer and the batch-size policy.
-struct LossStats {
-  double loss = 0;
-  index_t num_triplets = 0;
-  index_t num_non_zero = 0;
-  double non_zero_rate = 1.0;  ///< num_non_zero / num_triplets; 1.0 without triplets (OPR's convention)
-  double mean_pos_dist = 0;    ///< mean d(a, p) over the triplets
-  double mean_neg_dist = 0;    ///< mean of the (swapped) negative distance over the triplets
-};
+// LossStats and LossResult: contracts/metric_learning.hpp.
 
-template <class T>
-struct LossResult {
-  Var<T> loss;  ///< scalar, shape []
-  LossStats stats;
-};
-
-template <class Distance = EuclideanDistance>
+template <Distance D = EuclideanDistance>
 struct TripletMarginLoss {
   struct Options {
     double margin = 0.2;
     bool swap = true;
   };
   Options opt;
-  Distance distance;
+  D distance;
 
   TripletMarginLoss() = default;
-  explicit TripletMarginLoss(Options o, Distance d = {}) : opt(o), distance(d) {}
+  explicit TripletMarginLoss(Options o, D d = {}) : opt(o), distance(d) {}
 
   template <class T>
   LossResult<T> operator()(const Var<T>& emb, const Triplets& t) const {
@@ -122,5 +108,6 @@ struct TripletMarginLoss {
 };
 
 TripletMarginLoss()->TripletMarginLoss<EuclideanDistance>;
+static_assert(check_triplet_loss<TripletMarginLoss<>>());
 
 }  // namespace mssplace

@@ -8,17 +8,12 @@
 #include <type_traits>
 #include <vector>
 
+#include "mssplace/contracts/metric_learning.hpp"
 #include "mssplace/core/simd.hpp"
 #include "mssplace/core/tensor.hpp"
 #include "mssplace/mining/masks.hpp"
 
 namespace mssplace {
-
-/// Index triplets (anchor, positive, negative), one per kept anchor.
-struct Triplets {
-  std::vector<index_t> anchors, positives, negatives;
-  std::size_t size() const { return anchors.size(); }
-};
 
 struct MinerStats {
   double mean_pos_dist = 0, mean_neg_dist = 0, max_pos_dist = 0, min_neg_dist = 0;
@@ -134,5 +129,7 @@ struct BatchHardMiner {
     return pick_scalar(d, pos, neg, n);
   }
 };
+
+static_assert(check_miner<BatchHardMiner>());
 
 }  // namespace mssplace

@@ -5,33 +5,19 @@
 #include <cmath>
 #include <vector>
 
+#include "mssplace/contracts/metric_learning.hpp"
 #include "mssplace/core/error.hpp"
 #include "mssplace/core/geo.hpp"
 #include "mssplace/core/shape.hpp"
 
 namespace mssplace {
 
-/// Square boolean matrix stored row-major.
-struct PairMask {
-  index_t n = 0;
-  std::vector<unsigned char> bits;
-  bool operator()(index_t i, index_t j) const { return bits[static_cast<std::size_t>(i * n + j)] != 0; }
-  bool any_in_row(index_t i) const {
-    for (index_t j = 0; j < n; ++j)
-      if ((*this)(i, j)) return true;
-    return false;
-  }
-};
-
 struct MaskOptions {
   double positive_distance = 10.0;  ///< positives: 0 < d < this
   double negative_distance = 50.0;  ///< negatives: d > this
 };
 
-struct BatchMasks {
-  PairMask positives, negatives;
-};
-
+// PairMask and BatchMasks: contracts/metric_learning.hpp.
 inline BatchMasks make_masks(const std::vector<Position>& pos, MaskOptions opt = {}) {
   const index_t n = static_cast<index_t>(pos.size());
   BatchMasks m;

@@ -17,7 +17,7 @@
 #include <vector>
 
 #include "mssplace/autograd/context.hpp"
-#include "mssplace/core/concepts.hpp"
+#include "mssplace/contracts/layer.hpp"
 #include "mssplace/fusion/add.hpp"
 #include "mssplace/io/state_dict.hpp"
 #include "mssplace/layers/gem.hpp"

@@ -16,7 +16,7 @@
 
 #include "mssplace/autograd/context.hpp"
 #include "mssplace/compose/named.hpp"
-#include "mssplace/core/concepts.hpp"
+#include "mssplace/contracts/layer.hpp"
 #include "mssplace/fusion/concat.hpp"
 
 namespace mssplace {

@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <vector>
 
+#include "mssplace/contracts/metric_learning.hpp"
 #include "mssplace/core/rng.hpp"
 #include "mssplace/train/neighbours.hpp"
 
@@ -120,5 +121,7 @@ class BatchSampler {
   BatchSamplerOptions opt_;
   Rng rng_;
 };
+
+static_assert(check_sampler<BatchSampler>());
 
 }  // namespace mssplace

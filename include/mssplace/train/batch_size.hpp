@@ -8,15 +8,12 @@
 #include <algorithm>
 #include <concepts>
 
+#include "mssplace/contracts/metric_learning.hpp"
 #include "mssplace/core/shape.hpp"
 
 namespace mssplace {
 
-template <class P>
-concept BatchSizePolicy = requires(const P& p, index_t bs, double rate) {
-  { p.initial() } -> std::convertible_to<index_t>;
-  { p.next(bs, rate) } -> std::convertible_to<index_t>;
-};
+// The BatchSizePolicy concept: contracts/metric_learning.hpp.
 
 struct DynamicBatchSize {
   struct Options {
@@ -45,7 +42,7 @@ struct FixedBatchSize {
   index_t next(index_t bs, double) const { return bs; }
 };
 
-static_assert(BatchSizePolicy<DynamicBatchSize> && BatchSizePolicy<FixedBatchSize>);
+static_assert(check_batch_size_policy<DynamicBatchSize>() && check_batch_size_policy<FixedBatchSize>());
 
 /// Calls f with the policy a recipe's flags name (the two policies are different types,
 /// so a run-time choice picks which instantiation runs): DynamicBatchSize growing from

@@ -1,24 +1,16 @@
 #pragma once
-// The Optimizer concept the Trainer needs: an optimiser bound to a model's
-// parameters that can step, zero the gradients and change its learning rate
-// (the schedule sets it each epoch). For exact resume, optimisers that expose
+// Saving and restoring an Optimizer's state (the concept itself is in
+// contracts/metric_learning.hpp). For exact resume, optimisers that expose
 // visit_state(v) (named state tensors) and step_count()/set_step_count() get
 // their state saved and restored by save_optimizer_state/load_optimizer_state
 // (optim::Adam and optim::SGD do).
 #include <concepts>
 #include <string>
 
+#include "mssplace/contracts/metric_learning.hpp"
 #include "mssplace/io/safetensors.hpp"
 
 namespace mssplace {
-
-template <class O>
-concept Optimizer = requires(O& o, const O& co, double lr) {
-  o.step();
-  o.zero_grad();
-  o.set_lr(lr);
-  { co.lr() } -> std::convertible_to<double>;
-};
 
 template <class O>
 void save_optimizer_state(O& o, io::SafeTensors& st, const std::string& prefix = "optimizer.") {

@@ -32,7 +32,8 @@
 
 #include "mssplace/io/state_dict.hpp"
 #include "mssplace/loss/triplet_margin.hpp"
-#include "mssplace/mining/miner_concept.hpp"
+#include "mssplace/contracts/metric_learning.hpp"
+#include "mssplace/mining/batch_hard.hpp"
 #include "mssplace/train/batch_sampler.hpp"
 #include "mssplace/train/batch_size.hpp"
 #include "mssplace/train/checkpoint.hpp"

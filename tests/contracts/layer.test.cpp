@@ -1,6 +1,6 @@
 #include <doctest/doctest.h>
 
-#include <mssplace/core/concepts.hpp>
+#include <mssplace/contracts/layer.hpp>
 #include <mssplace/layers/activation.hpp>
 #include <mssplace/layers/conv2d.hpp>
 #include <mssplace/layers/gem.hpp>
@@ -23,7 +23,7 @@ struct DoubleLayer {
 };
 }  // namespace
 
-TEST_SUITE("core") {
+TEST_SUITE("contracts") {
   TEST_CASE("layer concepts: one requirement each") {
     static_assert(Layer<Conv2d<3, 8>> && ChannelLayer<Conv2d<3, 8>> && HasParameters<Conv2d<3, 8>>);
     static_assert(Layer<ReLU<>> && !ChannelLayer<ReLU<>> && !HasParameters<ReLU<>>);
