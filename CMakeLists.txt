@@ -11,8 +11,15 @@ option(MSSPLACE_BUILD_EXAMPLES "Build the examples" ${PROJECT_IS_TOP_LEVEL})
 option(MSSPLACE_BUILD_BENCHMARKS "Build the benchmarks" ${PROJECT_IS_TOP_LEVEL})
 option(MSSPLACE_BUILD_APPS "Build the mssplace command-line tool" ${PROJECT_IS_TOP_LEVEL})
 
-find_package(Eigen3 3.4 REQUIRED NO_MODULE)
-find_package(nlohmann_json 3 REQUIRED)
+# GEMM backend of the dense kernels (kernels/gemm.hpp): the OpenMP build of
+# OpenBLAS (Debian libopenblas-openmp-dev), which shares libgomp's pool with our
+# kernels (the pthread build would start a second, competing pool). Without it
+# the kernels fall back to Eigen's GEMM.
+option(MSSPLACE_USE_OPENBLAS "GEMM via OpenBLAS (OpenMP build) when found" ON)
+# Every dependency the public headers include, found the same way here and by
+# the installed package's config on a consumer's machine (cmake/mssplaceDependencies.cmake).
+set(MSSPLACE_FIND_OPENBLAS ${MSSPLACE_USE_OPENBLAS})
+include(cmake/mssplaceDependencies.cmake)
 
 # ---- the library: header-only INTERFACE target ------------------------------
 add_library(mssplace INTERFACE)
@@ -21,32 +28,21 @@ target_compile_features(mssplace INTERFACE cxx_std_20)
 target_include_directories(mssplace INTERFACE
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(mssplace INTERFACE Eigen3::Eigen nlohmann_json::nlohmann_json)
+target_link_libraries(mssplace INTERFACE Eigen3::Eigen nlohmann_json::nlohmann_json nanoflann::nanoflann mssplace::stb)
 if(MSSPLACE_USE_OPENMP)
-  find_package(OpenMP REQUIRED COMPONENTS CXX)
   target_link_libraries(mssplace INTERFACE OpenMP::OpenMP_CXX)
   target_compile_definitions(mssplace INTERFACE MSSPLACE_HAS_OPENMP=1)
 endif()
-
-# GEMM backend of the dense kernels (ops/gemm.hpp). Only the OpenMP build of
-# OpenBLAS (Debian libopenblas-openmp-dev) is used: it shares libgomp's pool
-# with our kernels, while the pthread build starts a second, competing pool.
-# Without it the kernels fall back to Eigen's GEMM.
-option(MSSPLACE_USE_OPENBLAS "GEMM via OpenBLAS (OpenMP build) when found" ON)
-if(MSSPLACE_USE_OPENBLAS)
-  find_library(MSSPLACE_OPENBLAS_LIBRARY NAMES openblas
-    PATHS /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/openblas-openmp NO_DEFAULT_PATH)
-  find_path(MSSPLACE_OPENBLAS_INCLUDE_DIR cblas.h
-    PATHS /usr/include/${CMAKE_LIBRARY_ARCHITECTURE}/openblas-openmp NO_DEFAULT_PATH)
-  if(MSSPLACE_OPENBLAS_LIBRARY AND MSSPLACE_OPENBLAS_INCLUDE_DIR)
-    target_link_libraries(mssplace INTERFACE ${MSSPLACE_OPENBLAS_LIBRARY})
-    target_include_directories(mssplace SYSTEM INTERFACE ${MSSPLACE_OPENBLAS_INCLUDE_DIR})
-    target_compile_definitions(mssplace INTERFACE MSSPLACE_HAS_BLAS=1)
-    message(STATUS "mssplace: GEMM via OpenBLAS (OpenMP build): ${MSSPLACE_OPENBLAS_LIBRARY}")
-  else()
-    message(STATUS "mssplace: OpenBLAS OpenMP build not found, GEMM via Eigen (apt-get install libopenblas-openmp-dev)")
-  endif()
+if(MSSPLACE_OPENBLAS_FOUND)
+  target_link_libraries(mssplace INTERFACE mssplace::openblas)
+  target_compile_definitions(mssplace INTERFACE MSSPLACE_HAS_BLAS=1)
+  message(STATUS "mssplace: GEMM via OpenBLAS (OpenMP build): ${MSSPLACE_OPENBLAS_LIBRARY}")
+elseif(MSSPLACE_USE_OPENBLAS)
+  message(STATUS "mssplace: OpenBLAS OpenMP build not found, GEMM via Eigen (apt-get install libopenblas-openmp-dev)")
 endif()
+# hnswlib is optional and not linked by mssplace::mssplace: only eval/hnsw.hpp (outside
+# the umbrella headers) needs it, and a program that includes it links mssplace::hnswlib
+# (which defines MSSPLACE_HAS_HNSWLIB=1).
 
 # Data-parallel training (train/mpi_collective.hpp, `mpirun -np N mssplace train`):
 # Open MPI (Debian libopenmpi-dev, openmpi-bin). Optional: without it the
@@ -74,10 +70,14 @@ install(EXPORT mssplaceTargets NAMESPACE mssplace::
 configure_package_config_file(cmake/mssplaceConfig.cmake.in
   ${PROJECT_BINARY_DIR}/mssplaceConfig.cmake
   INSTALL_DESTINATION ${CMAKE_INSTALL_DATADIR}/cmake/mssplace)
+# ARCH_INDEPENDENT holds because the package records no path or library of the
+# installing machine: the exported target names imported targets (mssplace::openblas,
+# mssplace::stb, ...) that mssplaceConfig.cmake finds again on the consumer's machine.
 write_basic_package_version_file(${PROJECT_BINARY_DIR}/mssplaceConfigVersion.cmake
   COMPATIBILITY SameMinorVersion ARCH_INDEPENDENT)
 install(FILES ${PROJECT_BINARY_DIR}/mssplaceConfig.cmake
               ${PROJECT_BINARY_DIR}/mssplaceConfigVersion.cmake
+              cmake/mssplaceDependencies.cmake
         DESTINATION ${CMAKE_INSTALL_DATADIR}/cmake/mssplace)
 
 # ---- our own builds only: warnings and tuning never leak into users ---------
@@ -86,7 +86,7 @@ if(PROJECT_IS_TOP_LEVEL)
     set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
   endif()
   add_library(mssplace_warnings INTERFACE)
-  target_compile_options(mssplace_warnings INTERFACE -Wall -Wextra -Werror
+  target_compile_options(mssplace_warnings INTERFACE -Wall -Wextra -Wpedantic -Werror
     -Wno-maybe-uninitialized -Wno-uninitialized -Wno-missing-field-initializers)  # GCC 12 false positives inside avx512fintrin.h (Eigen, -march=native)
   # Eigen's own headers are system headers, so -Werror only sees our code.
   # Sanitizer build (.ci/run, docs/reliability.md): a separate build folder, e.g.
@@ -96,6 +96,11 @@ if(PROJECT_IS_TOP_LEVEL)
     add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
     add_link_options(-fsanitize=address,undefined -fno-sanitize-recover=all)
   endif()
+  # What only programs do (apps/common/: re-executing with OpenBLAS's AVX-512
+  # kernels): linked by the CLI, the examples and the benchmarks, never by the library.
+  add_library(mssplace_apps_common INTERFACE)
+  target_include_directories(mssplace_apps_common INTERFACE ${PROJECT_SOURCE_DIR}/apps/common)
+  target_link_libraries(mssplace_apps_common INTERFACE mssplace)
   add_library(mssplace_native INTERFACE)
   option(MSSPLACE_NATIVE "Compile our tests/benchmarks/apps with -march=native" ON)
   if(MSSPLACE_NATIVE)

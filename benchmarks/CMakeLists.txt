@@ -5,8 +5,11 @@ file(GLOB _benches CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench_*.cpp)
 foreach(src IN LISTS _benches)
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
+  if(TARGET mssplace::hnswlib)  # bench_eval.cpp
+    target_link_libraries(${name} PRIVATE mssplace::hnswlib)
+  endif()
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/benchmarks)
-  target_link_libraries(${name} PRIVATE mssplace mssplace_warnings mssplace_native benchmark::benchmark)
+  target_link_libraries(${name} PRIVATE mssplace mssplace_apps_common mssplace_warnings mssplace_native benchmark::benchmark)
   target_compile_options(${name} PRIVATE -O3)
   # A file may narrow its smoke run with a line "// smoke-filter: REGEX".
   file(STRINGS ${src} _filter REGEX "^// smoke-filter: ")

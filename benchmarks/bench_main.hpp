@@ -1,15 +1,17 @@
 #pragma once
 // main() of every benchmark binary: Google Benchmark's BENCHMARK_MAIN plus the
-// OpenBLAS kernel choice of ops/blas_kernels.hpp (recorded in the context as
-// blas_kernels, so JSON results say which GEMM kernels ran).
+// OpenBLAS kernel choice of apps/common/blas_reexec.hpp (recorded in the context
+// as blas_kernels, so JSON results say which GEMM kernels ran).
 #include <benchmark/benchmark.h>
 
-#include <mssplace/ops/blas_kernels.hpp>
+#include <mssplace/kernels/blas.hpp>
+
+#include "blas_reexec.hpp"
 
 #define MSSPLACE_BENCHMARK_MAIN()                                             \
   int main(int argc, char** argv) {                                           \
-    mssplace::ops::prefer_avx512_blas(argv);                                  \
-    benchmark::AddCustomContext("blas_kernels", mssplace::ops::blas_kernels()); \
+    mssplace::apps::prefer_avx512_blas(argv);                                 \
+    benchmark::AddCustomContext("blas_kernels", mssplace::kernels::blas_kernels()); \
     benchmark::Initialize(&argc, argv);                                       \
     if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;         \
     benchmark::RunSpecifiedBenchmarks();                                      \

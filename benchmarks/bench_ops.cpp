@@ -9,7 +9,7 @@
 
 #include <mssplace/ops/batch_norm.hpp>
 #include <mssplace/ops/conv2d.hpp>
-#include <mssplace/ops/gemm.hpp>
+#include <mssplace/kernels/gemm.hpp>
 #include <mssplace/ops/pool2d.hpp>
 #if __has_include(<mssplace/ops/gem.hpp>)
 #include <mssplace/ops/gem.hpp>
@@ -31,13 +31,13 @@ void rate(benchmark::State& st, double flop_per_iter) {
   st.counters["FLOP/s"] = benchmark::Counter(flop_per_iter * double(st.iterations()), benchmark::Counter::kIsRate);
 }
 
-// C = A B, square n, through the compiled GEMM backend (ops/gemm.hpp).
+// C = A B, square n, through the compiled GEMM backend (kernels/gemm.hpp).
 void BM_Sgemm(benchmark::State& st) {
   const index_t n = st.range(0);
   auto a = randn({n, n}, 1), b = randn({n, n}, 2);
   Tensor<float> c({n, n});
   for (auto _ : st) {
-    ops::detail::gemm<float>(false, false, n, n, n, 1.f, a.data(), n, b.data(), n, 0.f, c.data(), n);
+    kernels::gemm<float>(false, false, n, n, n, 1.f, a.data(), n, b.data(), n, 0.f, c.data(), n);
     benchmark::DoNotOptimize(c.data());
   }
   rate(st, 2.0 * double(n) * double(n) * double(n));
@@ -50,7 +50,7 @@ void BM_SgemmEigen(benchmark::State& st) {
   auto a = randn({n, n}, 1), b = randn({n, n}, 2);
   Tensor<float> c({n, n});
   for (auto _ : st) {
-    ops::detail::gemm_eigen<float>(false, false, n, n, n, 1.f, a.data(), n, b.data(), n, 0.f, c.data(), n);
+    kernels::gemm_eigen<float>(false, false, n, n, n, 1.f, a.data(), n, b.data(), n, 0.f, c.data(), n);
     benchmark::DoNotOptimize(c.data());
   }
   rate(st, 2.0 * double(n) * double(n) * double(n));
@@ -104,7 +104,7 @@ void BM_Conv2dFwdBwdPoolGemm(benchmark::State& st) {
 void BM_Conv2dFwdPoolGemm(benchmark::State& st) {
   conv_bench(st, {st.range(0), st.range(1), st.range(2)}, false, 0);
 }
-// The im2col + GEMM path forced (the 3x3 stride-1 default is Winograd, ops/winograd.hpp).
+// The im2col + GEMM path forced (the 3x3 stride-1 default is Winograd, kernels/winograd.hpp).
 void BM_Conv2dFwdBwdIm2col(benchmark::State& st) {
   ops::detail::conv_algorithm() = ops::detail::ConvAlgo::im2col;
   conv_bench(st, {st.range(0), st.range(1), st.range(2)}, true, 1);

@@ -127,10 +127,10 @@ void BM_SparseConvGemmOnly(benchmark::State& st) {
     for (int k = 0; k < 27; ++k) {
       if (km->pairs(k) == 0) continue;
       const index_t n = xs[k].dim(0);
-      ops::detail::gemm<float>(false, false, n, C, C, 1.f, xs[k].data(), C, w.data(), C, 0.f, ps[k].data(), C);
+      kernels::gemm<float>(false, false, n, C, C, 1.f, xs[k].data(), C, w.data(), C, 0.f, ps[k].data(), C);
       if (backward) {
-        ops::detail::gemm<float>(false, true, n, C, C, 1.f, ps[k].data(), C, w.data(), C, 0.f, xs[k].data(), C);
-        ops::detail::gemm<float>(true, false, C, C, n, 1.f, xs[k].data(), C, ps[k].data(), C, 1.f, dw.data(), C);
+        kernels::gemm<float>(false, true, n, C, C, 1.f, ps[k].data(), C, w.data(), C, 0.f, xs[k].data(), C);
+        kernels::gemm<float>(true, false, C, C, n, 1.f, xs[k].data(), C, ps[k].data(), C, 1.f, dw.data(), C);
       }
     }
     benchmark::DoNotOptimize(ps[0].data());

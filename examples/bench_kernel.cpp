@@ -11,7 +11,7 @@
 #include <mssplace/layers/activation.hpp>
 #include <mssplace/layers/batch_norm.hpp>
 #include <mssplace/layers/conv2d.hpp>
-#include <mssplace/ops/blas_kernels.hpp>
+#include "blas_reexec.hpp"  // apps/common/: OpenBLAS kernel choice, programs only
 #include <mssplace/ops/conv2d.hpp>
 
 namespace ms = mssplace;
@@ -83,10 +83,10 @@ BENCHMARK_TEMPLATE(BM_ConvBnReluEval, 64)->Args({64, 64, 80})->Unit(benchmark::k
 }  // namespace
 
 // BENCHMARK_MAIN, plus OpenBLAS's AVX-512 kernels on CPUs Debian's OpenBLAS does
-// not know (ops/blas_kernels.hpp: it re-executes this program once with
+// not know (apps/common/blas_reexec.hpp: it re-executes this program once with
 // OPENBLAS_CORETYPE=SkylakeX; set that variable yourself to choose otherwise).
 int main(int argc, char** argv) {
-  mssplace::ops::prefer_avx512_blas(argv);
+  mssplace::apps::prefer_avx512_blas(argv);
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
   benchmark::RunSpecifiedBenchmarks();

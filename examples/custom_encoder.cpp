@@ -20,7 +20,7 @@
 #include <mssplace/layers/linear.hpp>
 #include <mssplace/layers/pool2d.hpp>
 #include <mssplace/models/image_branch.hpp>
-#include <mssplace/ops/blas_kernels.hpp>
+#include "blas_reexec.hpp"  // apps/common/: OpenBLAS kernel choice, programs only
 #include <mssplace/ops/activation.hpp>
 #include <mssplace/ops/elementwise.hpp>
 #include <mssplace/optim/adam.hpp>
@@ -98,7 +98,7 @@ double test_ar1(MyImageModel& m, const ms::data::PlaceDataset& test) {
 }
 
 int main(int argc, char** argv) try {
-  ms::ops::prefer_avx512_blas(argv);  // OpenBLAS's AVX-512 kernels where its CPU table falls short
+  ms::apps::prefer_avx512_blas(argv);  // OpenBLAS's AVX-512 kernels where its CPU table falls short
   const bool smoke = argc > 1 && std::strcmp(argv[1], "--smoke") == 0;
   const auto root = std::filesystem::temp_directory_path() /
                     ("mssplace_example_custom_encoder_" + std::to_string(::getpid()));  // one per run

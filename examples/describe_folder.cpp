@@ -25,7 +25,7 @@
 #include <mssplace/layers/gem.hpp>
 #include <mssplace/layers/pool2d.hpp>
 #include <mssplace/models/image_branch.hpp>
-#include <mssplace/ops/blas_kernels.hpp>
+#include "blas_reexec.hpp"  // apps/common/: OpenBLAS kernel choice, programs only
 #include <string>
 #include <vector>
 
@@ -92,7 +92,7 @@ void write(const std::string& path, const ms::Tensor<float>& d, const std::vecto
 }
 
 int main(int argc, char** argv) try {
-  ms::ops::prefer_avx512_blas(argv);  // OpenBLAS's AVX-512 kernels where its CPU table falls short
+  ms::apps::prefer_avx512_blas(argv);  // OpenBLAS's AVX-512 kernels where its CPU table falls short
   std::string model = "image", weights, images, output;
   bool smoke = false;
   for (int i = 1; i < argc; ++i) {

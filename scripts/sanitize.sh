@@ -14,7 +14,7 @@ JOBS=${JOBS:-$(nproc)}
 # out: its double gradcheck (k=7, stride 2, pad 3) misses its 1e-6 bound at -O1
 # (2.4e-6; numerical, not a sanitizer report, docs/reliability.md):
 SUBSET=(
-  ops/gemm ops/winograd ops/batch_norm ops/elementwise ops/shape ops/pool2d
+  kernels/gemm kernels/winograd ops/batch_norm ops/elementwise ops/shape ops/pool2d
   autograd
   sparse
   io

@@ -9,6 +9,9 @@ target_link_libraries(mssplace_test_main PUBLIC mssplace doctest::doctest)
 # Everything a test needs to find its golden files and the shared real data.
 add_library(mssplace_test_support INTERFACE)
 target_link_libraries(mssplace_test_support INTERFACE mssplace mssplace_warnings mssplace_native doctest::doctest)
+if(TARGET mssplace::hnswlib)  # tests/eval/hnsw.test.cpp
+  target_link_libraries(mssplace_test_support INTERFACE mssplace::hnswlib)
+endif()
 target_include_directories(mssplace_test_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(mssplace_test_support INTERFACE
   MSSPLACE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
@@ -79,6 +82,9 @@ endforeach()
 # (included twice, -Wall -Wextra -Werror) fails the build itself.
 add_library(mssplace_header_check OBJECT ${_hdr_srcs})
 target_link_libraries(mssplace_header_check PRIVATE mssplace mssplace_warnings)
+if(TARGET mssplace::hnswlib)  # eval/hnsw.hpp
+  target_link_libraries(mssplace_header_check PRIVATE mssplace::hnswlib)
+endif()
 target_compile_options(mssplace_header_check PRIVATE -O0 -fsyntax-only)
 if(TARGET mssplace_mpi)  # train/mpi_collective.hpp is empty without MPI
   target_link_libraries(mssplace_header_check PRIVATE mssplace_mpi)

@@ -2,7 +2,8 @@
 #include <algorithm>
 #include <iostream>
 #include <mssplace/core/error.hpp>
-#include <mssplace/ops/blas_kernels.hpp>
+
+#include "blas_reexec.hpp"
 
 #include "command.hpp"
 #include "infer_registry.hpp"
@@ -20,7 +21,7 @@ std::vector<InferModel>& infer_models() {
 
 int main(int argc, char** argv) {
   // OpenBLAS's AVX-512 kernels on CPUs its table does not know (re-executes once)
-  mssplace::ops::prefer_avx512_blas(argv);
+  mssplace::apps::prefer_avx512_blas(argv);
   CLI::App app{"mssplace: multimodal place recognition (MSSPlace) on the CPU"};
   app.require_subcommand(1);
   auto& cmds = mssplace::cli::registry();

@@ -5,6 +5,7 @@
 #include "mssplace/core.hpp"
 #include "mssplace/autograd.hpp"
 #include "mssplace/contracts.hpp"
+#include "mssplace/kernels.hpp"
 #include "mssplace/ops.hpp"
 #include "mssplace/layers.hpp"
 #include "mssplace/compose.hpp"

@@ -11,6 +11,11 @@
 // (0.6/0.7) defines its SIMD distance-function pointers as non-inline globals,
 // so two TUs that include it fail to link (duplicate symbols). For that reason
 // it is not part of the mssplace/eval.hpp and mssplace/mssplace.hpp umbrellas.
+// hnswlib is an optional dependency of the package: link mssplace::hnswlib (defined,
+// with MSSPLACE_HAS_HNSWLIB=1, where CMake found it) in the program that includes this.
+#if !__has_include(<hnswlib/hnswlib.h>)
+#error "mssplace/eval/hnsw.hpp needs hnswlib (Debian libhnswlib-dev): install it and link mssplace::hnswlib"
+#endif
 #include <hnswlib/hnswlib.h>
 
 #include <algorithm>

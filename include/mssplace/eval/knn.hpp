@@ -22,7 +22,7 @@
 #include "mssplace/core/error.hpp"
 #include "mssplace/core/parallel.hpp"
 #include "mssplace/core/tensor.hpp"
-#include "mssplace/ops/gemm.hpp"
+#include "mssplace/kernels/gemm.hpp"
 
 namespace mssplace::eval {
 
@@ -137,7 +137,7 @@ KnnResult knn_exact(DescriptorView<T> db, DescriptorView<T> queries, index_t k, 
     for (index_t d0 = 0; d0 < nd; d0 += dbb) {
       const index_t n = std::min(dbb, nd - d0);
       // G[:, :n] = Q[q0:q1] * D[d0:d0+n]^T (OpenBLAS or Eigen; single-threaded inside the pool)
-      ops::detail::gemm(false, true, m, n, dim, T(1), queries.row(q0), dim, db.row(d0), dim, T(0), G.data(),
+      kernels::gemm(false, true, m, n, dim, T(1), queries.row(q0), dim, db.row(d0), dim, T(0), G.data(),
                         static_cast<index_t>(G.cols()));
       for (index_t r = 0; r < m; ++r) {
         auto& top = tops[static_cast<std::size_t>(r)];

@@ -10,7 +10,7 @@
 // items are split across the OpenMP pool and each GEMM runs single-threaded;
 // otherwise items run in turn and each GEMM uses the whole pool.
 // 3x3 stride-1 convs with enough channels take Winograd F(2x2, 3x3) instead
-// (ops/winograd.hpp; the rule is use_winograd below).
+// (kernels/winograd.hpp; the rule is use_winograd below).
 #include <algorithm>
 #include <cstring>
 #include <type_traits>
@@ -18,8 +18,8 @@
 
 #include "mssplace/autograd/context.hpp"
 #include "mssplace/core/parallel.hpp"
-#include "mssplace/ops/gemm.hpp"
-#include "mssplace/ops/winograd.hpp"
+#include "mssplace/kernels/gemm.hpp"
+#include "mssplace/kernels/winograd.hpp"
 
 namespace mssplace::ops {
 
@@ -153,22 +153,22 @@ inline bool use_winograd(const ConvGeom& g) {
   if (conv_algorithm() != ConvAlgo::automatic) return conv_algorithm() == ConvAlgo::winograd;
   return std::min(g.Cin, g.Cout) >= winograd_min_channels();
 }
-inline winograd::Geom winograd_geom(const ConvGeom& g) {
-  return {g.N, g.Cin, g.H, g.W, g.Cout, g.pad, g.Ho, g.Wo, winograd::tile_for(g.Ho, g.Wo)};
+inline kernels::winograd::Geom winograd_geom(const ConvGeom& g) {
+  return {g.N, g.Cin, g.H, g.W, g.Cout, g.pad, g.Ho, g.Wo, kernels::winograd::tile_for(g.Ho, g.Wo)};
 }
 
-/// conv2d through Winograd (derivations in ops/winograd.hpp). U = G g G^T is
+/// conv2d through Winograd (derivations in kernels/winograd.hpp). U = G g G^T is
 /// computed once per call and kept for backward (alpha^2/9 of the weights).
 template <class T>
 Var<T> conv2d_winograd(const Var<T>& x, const Var<T>& w, const Var<T>* bias, const ConvGeom& cg) {
-  const winograd::Geom g = winograd_geom(cg);
+  const kernels::winograd::Geom g = winograd_geom(cg);
   const Tensor<T> xv = x.value();
   Tensor<T> U = Tensor<T>::empty(Shape{g.a2(), g.O, g.C});
-  winograd::weight_transform(w.value().data(), g, U.data());
+  kernels::winograd::weight_transform(w.value().data(), g, U.data());
   Tensor<T> out = Tensor<T>::empty(Shape{g.N, g.O, g.Ho, g.Wo});
   const T* bp = bias ? bias->value().data() : nullptr;
   for_batch_items(g.N, [&](int, index_t lo, index_t hi) {
-    winograd::forward(xv.data(), U.data(), bp, g, lo, hi, out.data());
+    kernels::winograd::forward(xv.data(), U.data(), bp, g, lo, hi, out.data());
   });
 
   auto backward = [x, w, xv, U, g](Context<T>& c, const Tensor<T>& gy, Tensor<T>* gb) {
@@ -189,11 +189,11 @@ Var<T> conv2d_winograd(const Var<T>& x, const Var<T>& w, const Var<T>* bias, con
         dU = du[static_cast<std::size_t>(tid)].data();
       }
       if (gx && gx.fresh) std::fill(gx->data() + lo * g.C * g.H * g.W, gx->data() + hi * g.C * g.H * g.W, T(0));
-      winograd::backward(xv.data(), gy.data(), U.data(), g, lo, hi, dU, gx ? gx->data() : nullptr);
+      kernels::winograd::backward(xv.data(), gy.data(), U.data(), g, lo, hi, dU, gx ? gx->data() : nullptr);
     });
     if (!gw) return;
     for (int t = 1; t < nt; ++t) du[0].array() += du[static_cast<std::size_t>(t)].array();
-    winograd::weight_transform_adjoint(du[0].data(), g, gw->data());
+    kernels::winograd::weight_transform_adjoint(du[0].data(), g, gw->data());
   };
   if (!bias)
     return x.context().record("conv2d", std::move(out), {x, w},
@@ -242,12 +242,12 @@ Var<T> conv2d(const Var<T>& x, const Var<T>& w, const std::type_identity_t<Var<T
       const T* xn = xv.data() + n * in_item;
       T* yn = yp + n * out_item;
       if (g.pointwise()) {
-        detail::gemm<T>(false, false, g.Cout, P, K, T(1), wv.data(), K, xn, P, T(0), yn, P);
+        kernels::gemm<T>(false, false, g.Cout, P, K, T(1), wv.data(), K, xn, P, T(0), yn, P);
       } else {
         for (index_t oy0 = 0; oy0 < g.Ho; oy0 += rb) {
           const index_t oy1 = std::min(g.Ho, oy0 + rb), Pb = (oy1 - oy0) * g.Wo;
           detail::im2col(xn, g, oy0, oy1, col.data());
-          detail::gemm<T>(false, false, g.Cout, Pb, K, T(1), wv.data(), K, col.data(), Pb, T(0), yn + oy0 * g.Wo, P);
+          kernels::gemm<T>(false, false, g.Cout, Pb, K, T(1), wv.data(), K, col.data(), Pb, T(0), yn + oy0 * g.Wo, P);
         }
       }
       if (bp)
@@ -292,8 +292,8 @@ Var<T> conv2d(const Var<T>& x, const Var<T>& w, const std::type_identity_t<Var<T
         const T* xn = xv.data() + n * in_item;
         T* gxn = gx ? gx->data() + n * in_item : nullptr;
         if (g.pointwise()) {
-          if (gw) detail::gemm<T>(false, true, g.Cout, K, P, T(1), gyn, P, xn, P, T(1), dw, K);
-          if (gx) detail::gemm<T>(true, false, K, P, g.Cout, T(1), wv.data(), K, gyn, P, gx.fresh ? T(0) : T(1), gxn, P);
+          if (gw) kernels::gemm<T>(false, true, g.Cout, K, P, T(1), gyn, P, xn, P, T(1), dw, K);
+          if (gx) kernels::gemm<T>(true, false, K, P, g.Cout, T(1), wv.data(), K, gyn, P, gx.fresh ? T(0) : T(1), gxn, P);
           continue;
         }
         if (gx && gx.fresh) std::fill(gxn, gxn + in_item, T(0));
@@ -302,10 +302,10 @@ Var<T> conv2d(const Var<T>& x, const Var<T>& w, const std::type_identity_t<Var<T
           const T* gyb = gyn + oy0 * g.Wo;  // G_n[:, block], leading dimension P
           if (gw) {
             detail::im2col(xn, g, oy0, oy1, col.data());
-            detail::gemm<T>(false, true, g.Cout, K, Pb, T(1), gyb, P, col.data(), Pb, T(1), dw, K);
+            kernels::gemm<T>(false, true, g.Cout, K, Pb, T(1), gyb, P, col.data(), Pb, T(1), dw, K);
           }
           if (gx) {
-            detail::gemm<T>(true, false, K, Pb, g.Cout, T(1), wv.data(), K, gyb, P, T(0), dcol.data(), Pb);
+            kernels::gemm<T>(true, false, K, Pb, g.Cout, T(1), wv.data(), K, gyb, P, T(0), dcol.data(), Pb);
             detail::col2im_add(dcol.data(), g, oy0, oy1, gxn);
           }
         }

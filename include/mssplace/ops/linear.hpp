@@ -1,9 +1,9 @@
 #pragma once
 // matmul and linear (fully connected). Every product is one row-major GEMM
-// through ops/gemm.hpp (OpenBLAS when built with it, else Eigen), on the one
+// through kernels/gemm.hpp (OpenBLAS when built with it, else Eigen), on the one
 // OpenMP pool; the backward GEMMs accumulate (beta = 1) into the gradients.
 #include "mssplace/autograd/context.hpp"
-#include "mssplace/ops/gemm.hpp"
+#include "mssplace/kernels/gemm.hpp"
 
 namespace mssplace::ops {
 
@@ -19,10 +19,10 @@ Var<T> matmul(const Var<T>& a, const Var<T>& b) {
   const index_t M = a.dim(0), K = a.dim(1), N = b.dim(1);
   Tensor<T> out = Tensor<T>::empty(Shape{M, N});
   Tensor<T> av = a.value(), bv = b.value();
-  detail::gemm<T>(false, false, M, N, K, T(1), av.data(), K, bv.data(), N, T(0), out.data(), N);
+  kernels::gemm<T>(false, false, M, N, K, T(1), av.data(), K, bv.data(), N, T(0), out.data(), N);
   return ctx.record("matmul", std::move(out), {a, b}, [a, b, av, bv, M, K, N](Context<T>& c, const Tensor<T>& g) {
-    if (auto* ga = c.grad_sink(a)) detail::gemm<T>(false, true, M, K, N, T(1), g.data(), N, bv.data(), N, T(1), ga->data(), K);
-    if (auto* gb = c.grad_sink(b)) detail::gemm<T>(true, false, K, N, M, T(1), av.data(), K, g.data(), N, T(1), gb->data(), N);
+    if (auto* ga = c.grad_sink(a)) kernels::gemm<T>(false, true, M, K, N, T(1), g.data(), N, bv.data(), N, T(1), ga->data(), K);
+    if (auto* gb = c.grad_sink(b)) kernels::gemm<T>(true, false, K, N, M, T(1), av.data(), K, g.data(), N, T(1), gb->data(), N);
   });
 }
 
@@ -39,11 +39,11 @@ Var<T> linear(const Var<T>& x, const Var<T>& w, const Var<T>* b = nullptr) {
   const index_t N = x.dim(0), I = x.dim(1), O = w.dim(0);
   Tensor<T> out = Tensor<T>::empty(Shape{N, O});
   Tensor<T> xv = x.value(), wv = w.value();
-  detail::gemm<T>(false, true, N, O, I, T(1), xv.data(), I, wv.data(), I, T(0), out.data(), O);
+  kernels::gemm<T>(false, true, N, O, I, T(1), xv.data(), I, wv.data(), I, T(0), out.data(), O);
   if (b) out.matrix().rowwise() += b->value().row_vector();
   auto backward = [x, w, xv, wv, N, I, O](Context<T>& c, const Tensor<T>& g) {
-    if (auto* gx = c.grad_sink(x)) detail::gemm<T>(false, false, N, I, O, T(1), g.data(), O, wv.data(), I, T(1), gx->data(), I);
-    if (auto* gw = c.grad_sink(w)) detail::gemm<T>(true, false, O, I, N, T(1), g.data(), O, xv.data(), I, T(1), gw->data(), I);
+    if (auto* gx = c.grad_sink(x)) kernels::gemm<T>(false, false, N, I, O, T(1), g.data(), O, wv.data(), I, T(1), gx->data(), I);
+    if (auto* gw = c.grad_sink(w)) kernels::gemm<T>(true, false, O, I, N, T(1), g.data(), O, xv.data(), I, T(1), gw->data(), I);
   };
   if (!b) return ctx.record("linear", std::move(out), {x, w}, backward);
   Var<T> bias = *b;

@@ -20,7 +20,7 @@
 #include <vector>
 
 #include "mssplace/core/parallel.hpp"
-#include "mssplace/ops/gemm.hpp"
+#include "mssplace/kernels/gemm.hpp"
 #include "mssplace/sparse/sparse_tensor.hpp"
 
 namespace mssplace::sparse {
@@ -72,7 +72,7 @@ void gemm_pairs(const T* X, index_t cx, const T* Wk, bool transpose_w, index_t c
   T* p = g + n * cx;
   for (index_t i = 0; i < n; ++i) copy_row(X + index_t(src[i]) * cx, g + i * cx, cx);
   // P = G W_k (W_k stored [cx, cy]) or G W_k^T (W_k stored [cy, cx]).
-  ops::detail::gemm<T>(false, transpose_w, n, cy, cx, T(1), g, cx, Wk, transpose_w ? cx : cy, T(0), p, cy);
+  kernels::gemm<T>(false, transpose_w, n, cy, cx, T(1), g, cx, Wk, transpose_w ? cx : cy, T(0), p, cy);
   for (index_t i = 0; i < n; ++i) {
     T* y = Y + index_t(dst[i]) * cy;
     const T* q = p + i * cy;
@@ -90,7 +90,7 @@ void conv_accumulate(const KernelMap& km, const T* X, index_t cx, const T* W, bo
   T* Y = out.data();
   if (km.identity_k >= 0) {  // Y (+)= X W_k on the whole matrix (stride-1 centre), all threads in BLAS
     const T* Wk = W + index_t(km.identity_k) * cx * cy;
-    ops::detail::gemm<T>(false, backward, out.dim(0), cy, cx, T(1), X, cx, Wk, backward ? cx : cy,
+    kernels::gemm<T>(false, backward, out.dim(0), cy, cx, T(1), X, cx, Wk, backward ? cx : cy,
                          overwrite ? T(0) : T(1), Y, cy);
   }
   // Row blocks of at least ~64 KFLOP per thread, so that small indices stay on one thread.
@@ -111,7 +111,7 @@ void conv_accumulate(const KernelMap& km, const T* X, index_t cx, const T* W, bo
 template <class T>
 void conv_weight_grad(const KernelMap& km, const T* X, index_t cin, const T* G, index_t cout, T* dW) {
   if (km.identity_k >= 0)  // dW_k += X^T G, all threads in BLAS
-    ops::detail::gemm<T>(true, false, cin, cout, km.n_in, T(1), X, cin, G, cout, T(1),
+    kernels::gemm<T>(true, false, cin, cout, km.n_in, T(1), X, cin, G, cout, T(1),
                          dW + index_t(km.identity_k) * cin * cout, cout);
   const int nb = conv_bins(km, cin, cout);
   const auto bins = balance(km, nb);
@@ -130,7 +130,7 @@ void conv_weight_grad(const KernelMap& km, const T* X, index_t cin, const T* G, 
           copy_row(X + index_t(in[i]) * cin, xg + i * cin, cin);
           copy_row(G + index_t(out[i]) * cout, gg + i * cout, cout);
         }
-        ops::detail::gemm<T>(true, false, cin, cout, n, T(1), xg, cin, gg, cout, T(1), dWk, cout);
+        kernels::gemm<T>(true, false, cin, cout, n, T(1), xg, cin, gg, cout, T(1), dWk, cout);
       }
   });
 }
@@ -158,12 +158,12 @@ Var<T> pointwise_conv(const Var<T>& x, const Var<T>& w) {
   const index_t n = x.dim(0), cin = x.dim(1), cout = w.dim(1);
   const Tensor<T> xv = x.value(), wv = w.value();
   Tensor<T> out = Tensor<T>::empty(Shape{n, cout});
-  ops::detail::gemm<T>(false, false, n, cout, cin, T(1), xv.data(), cin, wv.data(), cout, T(0), out.data(), cout);
+  kernels::gemm<T>(false, false, n, cout, cin, T(1), xv.data(), cin, wv.data(), cout, T(0), out.data(), cout);
   return x.context().record("sparse_conv_1x1", std::move(out), {x, w}, [x, w, xv, wv, n, cin, cout](Context<T>& c, const Tensor<T>& g) {
     if (auto* gx = c.grad_sink(x))
-      ops::detail::gemm<T>(false, true, n, cin, cout, T(1), g.data(), cout, wv.data(), cout, T(1), gx->data(), cin);
+      kernels::gemm<T>(false, true, n, cin, cout, T(1), g.data(), cout, wv.data(), cout, T(1), gx->data(), cin);
     if (auto* gw = c.grad_sink(w))
-      ops::detail::gemm<T>(true, false, cin, cout, n, T(1), xv.data(), cin, g.data(), cout, T(1), gw->data(), cout);
+      kernels::gemm<T>(true, false, cin, cout, n, T(1), xv.data(), cin, g.data(), cout, T(1), gw->data(), cout);
   });
 }
 

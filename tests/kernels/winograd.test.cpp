@@ -19,8 +19,8 @@ struct Cfg {
 struct Knobs {
   ~Knobs() {
     ops::detail::conv_algorithm() = ops::detail::ConvAlgo::automatic;
-    ops::detail::winograd::block_floats() = index_t{1} << 18;
-    ops::detail::winograd::winograd_tile() = 0;
+    kernels::winograd::block_floats() = index_t{1} << 18;
+    kernels::winograd::winograd_tile() = 0;
   }
 };
 
@@ -45,7 +45,7 @@ Run run(const Cfg& c, ops::detail::ConvAlgo algo) {
 }
 }  // namespace
 
-TEST_SUITE("ops") {
+TEST_SUITE("kernels") {
   TEST_CASE("conv2d Winograd equals im2col in double (tiles 2 and 4, odd sizes, paddings 0/1/2, several blocks)") {
     Knobs k;
     const Cfg cfgs[] = {
@@ -55,8 +55,8 @@ TEST_SUITE("ops") {
     };
     for (index_t tile : {2, 4})
     for (index_t bf : {index_t{1} << 18, index_t{1}, index_t{300}}) {  // one block / one tile row / mixed images
-      ops::detail::winograd::winograd_tile() = tile;
-      ops::detail::winograd::block_floats() = bf;
+      kernels::winograd::winograd_tile() = tile;
+      kernels::winograd::block_floats() = bf;
       for (const auto& c : cfgs) {
         CAPTURE(tile);
         CAPTURE(bf);
@@ -81,7 +81,7 @@ TEST_SUITE("ops") {
     const Cfg cfgs[] = {{2, 3, 5, 6, 2, 1, true}, {1, 2, 7, 5, 3, 0, false}, {2, 2, 4, 3, 2, 2, true}};
     for (index_t tile : {2, 4})
     for (const auto& c : cfgs) {
-      ops::detail::winograd::winograd_tile() = tile;
+      kernels::winograd::winograd_tile() = tile;
       CAPTURE(tile);
       CAPTURE(c.pad);
       std::vector<Tensor<double>> in = {testing::random_tensor({c.n, c.cin, c.h, c.w}, 31),
@@ -106,7 +106,7 @@ TEST_SUITE("ops") {
     const auto wd = testing::random_tensor({24, 32, 3, 3}, 42, -0.1, 0.1);
     for (index_t tile : {2, 4}) {
       CAPTURE(tile);
-      ops::detail::winograd::winograd_tile() = tile;
+      kernels::winograd::winograd_tile() = tile;
       Context<double> cd;
       const auto yd = ops::conv2d(cd.input(xd), cd.input(wd), nullptr, {1, 1}).value();
       Context<float> cf;
@@ -120,14 +120,14 @@ TEST_SUITE("ops") {
 
   TEST_CASE("conv2d Winograd tile rule: 4 from 8x8 outputs up, else 2, and a forced tile wins") {
     Knobs k;
-    using ops::detail::winograd::tile_for;
+    using kernels::winograd::tile_for;
     CHECK(tile_for(64, 80) == 4);
     CHECK(tile_for(8, 8) == 4);
     CHECK(tile_for(7, 100) == 2);
     CHECK(tile_for(100, 4) == 2);
-    ops::detail::winograd::winograd_tile() = 2;
+    kernels::winograd::winograd_tile() = 2;
     CHECK(tile_for(64, 80) == 2);
-    ops::detail::winograd::winograd_tile() = 4;
+    kernels::winograd::winograd_tile() = 4;
     CHECK(tile_for(3, 3) == 4);
   }
 

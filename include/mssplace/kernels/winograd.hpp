@@ -30,9 +30,9 @@
 
 #include "mssplace/core/parallel.hpp"
 #include "mssplace/core/tensor.hpp"
-#include "mssplace/ops/gemm.hpp"
+#include "mssplace/kernels/gemm.hpp"
 
-namespace mssplace::ops::detail::winograd {
+namespace mssplace::kernels::winograd {
 
 /// The F(m, 3) matrices (double, so the double path is exact to rounding).
 template <int m>
@@ -435,4 +435,4 @@ void backward(const T* x, const T* dy, const T* U, const Geom& g, index_t n0, in
   g.m == 4 ? backward_m<4>(x, dy, U, g, n0, n1, dU, dx) : backward_m<2>(x, dy, U, g, n0, n1, dU, dx);
 }
 
-}  // namespace mssplace::ops::detail::winograd
+}  // namespace mssplace::kernels::winograd

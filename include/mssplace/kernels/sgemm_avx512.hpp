@@ -2,7 +2,7 @@
 // Single-threaded AVX-512 SGEMM for the GEMMs that run inside a parallel region
 // (the Winograd conv's per-tile-block products: every thread its own images).
 // Why our own: OpenBLAS runs its AVX2 (Haswell) kernels wherever its CPU table
-// or OPENBLAS_CORETYPE says so (ops/blas_kernels.hpp), and there an AVX-512 CPU
+// or OPENBLAS_CORETYPE says so (kernels/blas.hpp), and there an AVX-512 CPU
 // does half the work per instruction it could. Row-major
 //   C[M, N] = alpha op(A) op(B) + beta C   (beta = 0: C is not read),
 // blocked as BLIS does on one core: a K-block of op(A) packed into MR-row strips
@@ -21,7 +21,7 @@
 
 #include "mssplace/core/tensor.hpp"
 
-namespace mssplace::ops::detail::avx512 {
+namespace mssplace::kernels::avx512 {
 
 inline constexpr index_t MR = 12, NR = 32, KC = 384, MC = 240;  // A block of MC x KC: 360 KB, L2-resident
 
@@ -170,5 +170,5 @@ inline void sgemm(bool ta, bool tb, index_t M, index_t N, index_t K, float alpha
   }
 }
 
-}  // namespace mssplace::ops::detail::avx512
+}  // namespace mssplace::kernels::avx512
 #endif

@@ -1,7 +1,7 @@
 #include <doctest/doctest.h>
 
-#include <mssplace/ops/blas_kernels.hpp>
-#include <mssplace/ops/gemm.hpp>
+#include <mssplace/kernels/blas.hpp>
+#include <mssplace/kernels/gemm.hpp>
 #include <limits>
 #include <string>
 #include <vector>
@@ -9,7 +9,7 @@
 #include "support/testing.hpp"
 
 using namespace mssplace;
-using ops::detail::GemmKernel;
+using kernels::GemmKernel;
 
 namespace {
 struct Case {
@@ -64,7 +64,7 @@ double check(const Case& c, const Operands& o, const std::vector<float>& got, fl
 }
 }  // namespace
 
-TEST_SUITE("ops") {
+TEST_SUITE("kernels") {
   TEST_CASE("AVX-512 SGEMM equals a double reference (transposes, edges, K-blocks, beta 0 / 1 / other)") {
 #if defined(__AVX512F__)
     std::uint64_t seed = 10;
@@ -81,7 +81,7 @@ TEST_SUITE("ops") {
         if (beta == 0.0f)  // beta = 0 must not read C: NaNs there stay out of the result
           for (index_t i = 0; i < c.M; ++i)
             for (index_t j = 0; j < c.N; ++j) C[i * o.ldc + j] = std::numeric_limits<float>::quiet_NaN();
-        ops::detail::avx512::sgemm(c.ta, c.tb, c.M, c.N, c.K, 0.75f, o.A.data(), o.lda, o.B.data(), o.ldb, beta,
+        kernels::avx512::sgemm(c.ta, c.tb, c.M, c.N, c.K, 0.75f, o.A.data(), o.lda, o.B.data(), o.ldb, beta,
                                    C.data(), o.ldc);
         // float sums of up to 900 products of values in [-1, 1]
         CHECK(check(c, o, C, 0.75f, beta) < 2e-6 * double(c.K) + 1e-6);
@@ -94,19 +94,19 @@ TEST_SUITE("ops") {
 
   TEST_CASE("gemm dispatch: the library kernel and the AVX-512 kernel agree inside a parallel region") {
     struct Restore {
-      ~Restore() { ops::detail::gemm_kernel() = GemmKernel::automatic; }
+      ~Restore() { kernels::gemm_kernel() = GemmKernel::automatic; }
     } restore;
-    MESSAGE("OpenBLAS kernels: ", std::string(ops::blas_kernels()), "; AVX-512 SGEMM on automatic: ",
-            ops::detail::use_avx512_sgemm());
+    MESSAGE("OpenBLAS kernels: ", std::string(kernels::blas_kernels()), "; AVX-512 SGEMM on automatic: ",
+            kernels::use_avx512_sgemm());
     const Case c{false, true, 40, 70, 300};
     const Operands o = operands(c, 99);
     auto run = [&](GemmKernel k) {
-      ops::detail::gemm_kernel() = k;
+      kernels::gemm_kernel() = k;
       std::vector<float> C = o.C;
       // rows split over the threads, so each call runs inside a parallel region as
       // the Winograd conv's do (or on one thread: the dispatch takes both)
       parallel_chunks(c.M, [&](int, std::int64_t lo, std::int64_t hi) {
-        ops::detail::gemm<float>(c.ta, c.tb, hi - lo, c.N, c.K, 1.0f, o.A.data() + lo * o.lda, o.lda, o.B.data(),
+        kernels::gemm<float>(c.ta, c.tb, hi - lo, c.N, c.K, 1.0f, o.A.data() + lo * o.lda, o.lda, o.B.data(),
                                  o.ldb, 1.0f, C.data() + lo * o.ldc, o.ldc);
       });
       return C;
