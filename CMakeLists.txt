@@ -103,6 +103,9 @@ if(PROJECT_IS_TOP_LEVEL)
   endif()
 endif()
 
+# The application layer (app/: synth, viz, progress, infer, recipes): used by the
+# CLI, the examples, the benchmarks and the tests; not installed (app/CMakeLists.txt).
+add_subdirectory(app)
 if(MSSPLACE_BUILD_APPS)
   add_subdirectory(apps)
 endif()

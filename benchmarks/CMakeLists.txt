@@ -6,7 +6,7 @@ foreach(src IN LISTS _benches)
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/benchmarks)
-  target_link_libraries(${name} PRIVATE mssplace mssplace_warnings mssplace_native benchmark::benchmark)
+  target_link_libraries(${name} PRIVATE mssplace mssplace_app mssplace_warnings mssplace_native benchmark::benchmark)
   target_compile_options(${name} PRIVATE -O3)
   # A file may narrow its smoke run with a line "// smoke-filter: REGEX".
   file(STRINGS ${src} _filter REGEX "^// smoke-filter: ")

@@ -14,7 +14,7 @@
 #include <mssplace/data/augment_image.hpp>
 #include <mssplace/data/loader.hpp>
 #include <mssplace/data/oxford.hpp>
-#include <mssplace/synth/generate.hpp>
+#include <mssplace_app/synth/generate.hpp>
 
 using namespace mssplace;
 namespace fs = std::filesystem;

@@ -24,8 +24,9 @@
 #include <mssplace/ops/activation.hpp>
 #include <mssplace/ops/elementwise.hpp>
 #include <mssplace/optim/adam.hpp>
-#include <mssplace/synth/generate.hpp>
 #include <mssplace/train/trainer.hpp>
+#include <mssplace_app/progress/terminal.hpp>
+#include <mssplace_app/synth/generate.hpp>
 #include <string>
 #include <unistd.h>
 
@@ -120,9 +121,10 @@ int main(int argc, char** argv) try {
 
   ms::optim::Adam<float> adam(model, {.lr = 1e-3, .weight_decay = 1e-4});
   // The tiny world has few frames: a fixed batch of 16 gives several steps per epoch.
+  ms::TerminalProgress bar;  // the application layer's terminal bar (the library prints nothing)
   ms::Trainer trainer(model, adam, ms::FixedBatchSize{16}, ms::BatchHardMiner{}, ms::TripletMarginLoss<>{},
                       ms::TrainerOptions{.epochs = smoke ? 2 : 30, .milestones = {20}, .progress = !smoke,
-                                         .label = "custom encoder"});
+                                         .progress_sink = &bar, .label = "custom encoder"});
   ms::TrainingHooks<std::vector<ms::Tensor<float>>> hooks;
   hooks.load = [&](const std::vector<ms::index_t>& rows, ms::Rng&) { return load(train, rows); };
   hooks.forward = [&](ms::Context<float>& ctx, const std::vector<ms::Tensor<float>>& b) {

@@ -9,6 +9,7 @@
 #include <mssplace/layers/mlp.hpp>
 #include <mssplace/optim/adam.hpp>
 #include <mssplace/train/trainer.hpp>
+#include <mssplace_app/progress/terminal.hpp>
 
 namespace ms = mssplace;
 
@@ -72,8 +73,10 @@ int main(int argc, char** argv) {
   ms::Rng init(3);
   ms::MLP<F, 32, 8> model(init);
   ms::optim::Adam<float> adam(model, {.lr = 3e-3, .weight_decay = 1e-4});
+  ms::TerminalProgress bar;
   ms::Trainer trainer(model, adam, StepBatchSize{}, SemiHardMiner{}, ms::TripletMarginLoss<>{},
-                      ms::TrainerOptions{.epochs = smoke ? 3 : 20, .milestones = {15}, .progress = !smoke});
+                      ms::TrainerOptions{.epochs = smoke ? 3 : 20, .milestones = {15}, .progress = !smoke,
+                                         .progress_sink = &bar});
   ms::TrainingHooks<ms::Tensor<float>> hooks;
   hooks.load = [&](const std::vector<ms::index_t>& rows, ms::Rng&) {
     ms::Tensor<float> b({static_cast<ms::index_t>(rows.size()), F});

@@ -15,7 +15,7 @@ shift || true
 OUT=${FUZZ_DIR:-build-fuzz}
 CXX_FUZZ=${CXX_FUZZ:-clang++}
 # The harness list (one per parser entry point, docs/reliability.md).
-HARNESSES=(fuzz_safetensors fuzz_npy fuzz_csv_data fuzz_csv_eval fuzz_cloud fuzz_image fuzz_json fuzz_kitti fuzz_bevplace_pose fuzz_run_config
+HARNESSES=(fuzz_safetensors fuzz_npy fuzz_csv fuzz_cloud fuzz_image fuzz_json fuzz_kitti fuzz_bevplace_pose fuzz_run_config
            fuzz_tokenizer)
 if (($#)); then HARNESSES=("$@"); fi
 mkdir -p "$OUT"

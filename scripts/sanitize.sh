@@ -18,7 +18,7 @@ SUBSET=(
   autograd
   sparse
   io
-  data/cloud_io data/csv data/image_io data/kitti data/oxford data/loader data/cloud_batch
+  data/cloud_io data/image_io data/kitti data/oxford data/loader data/cloud_batch
   eval/knn eval/recall
   train/sampler train/triplet train/trainer
   fuzz

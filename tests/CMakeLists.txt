@@ -1,5 +1,7 @@
 # One test executable per library folder (tests mirror include/mssplace/<folder>/),
-# each made of several translation units that share one doctest main.
+# each made of several translation units that share one doctest main; the
+# application layer's rooms (app/mssplace_app/<room>/) are tested in
+# tests/app/<room>/ (executables test_app_<room>, ctest names app/<room>/...).
 find_package(doctest REQUIRED)
 include(doctest)
 
@@ -8,7 +10,7 @@ target_link_libraries(mssplace_test_main PUBLIC mssplace doctest::doctest)
 
 # Everything a test needs to find its golden files and the shared real data.
 add_library(mssplace_test_support INTERFACE)
-target_link_libraries(mssplace_test_support INTERFACE mssplace mssplace_warnings mssplace_native doctest::doctest)
+target_link_libraries(mssplace_test_support INTERFACE mssplace mssplace_app mssplace_warnings mssplace_native doctest::doctest)
 target_include_directories(mssplace_test_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(mssplace_test_support INTERFACE
   MSSPLACE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
@@ -23,6 +25,9 @@ target_compile_options(mssplace_test_support INTERFACE ${MSSPLACE_TEST_OPT})
 set(MSSPLACE_TEST_DIRS "" CACHE STRING "Only build the tests of these folders (empty = all)")
 
 file(GLOB _test_dirs LIST_DIRECTORIES true RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/*)
+file(GLOB _app_dirs LIST_DIRECTORIES true RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/app/*)
+list(REMOVE_ITEM _test_dirs app)
+list(APPEND _test_dirs ${_app_dirs})  # "app/<room>"
 foreach(dir IN LISTS _test_dirs)
   if(NOT IS_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/${dir})
     continue()
@@ -45,7 +50,7 @@ foreach(dir IN LISTS _test_dirs)
     endif()
     set(_srcs ${_keep})
   endif()
-  set(exe test_${dir})
+  string(REPLACE "/" "_" exe "test_${dir}")
   add_executable(${exe} ${_srcs} $<TARGET_OBJECTS:mssplace_test_main>)
   target_link_libraries(${exe} PRIVATE mssplace_test_support)
   # A ctest entry that runs no test case fails (a ';' in a TEST_CASE name splits
@@ -63,10 +68,14 @@ if(MSSPLACE_TEST_DIRS)
   return()
 endif()
 
-# Every public header compiles on its own (self-containment), and two TUs that
-# include everything link together (no non-inline definitions in headers).
+# Every public header (and every application-layer header) compiles on its own
+# (self-containment), and two TUs that include everything link together (no
+# non-inline definitions in headers).
 file(GLOB_RECURSE _headers CONFIGURE_DEPENDS RELATIVE ${PROJECT_SOURCE_DIR}/include
      ${PROJECT_SOURCE_DIR}/include/mssplace/*.hpp)
+file(GLOB_RECURSE _app_headers CONFIGURE_DEPENDS RELATIVE ${PROJECT_SOURCE_DIR}/app
+     ${PROJECT_SOURCE_DIR}/app/mssplace_app/*.hpp)
+list(APPEND _headers ${_app_headers})
 set(_hdr_srcs)
 foreach(h IN LISTS _headers)
   string(MAKE_C_IDENTIFIER "${h}" id)
@@ -78,14 +87,14 @@ endforeach()
 # Part of the normal build (ALL): a header that does not compile on its own
 # (included twice, -Wall -Wextra -Werror) fails the build itself.
 add_library(mssplace_header_check OBJECT ${_hdr_srcs})
-target_link_libraries(mssplace_header_check PRIVATE mssplace mssplace_warnings)
+target_link_libraries(mssplace_header_check PRIVATE mssplace mssplace_app mssplace_warnings)
 target_compile_options(mssplace_header_check PRIVATE -O0 -fsyntax-only)
 if(TARGET mssplace_mpi)  # train/mpi_collective.hpp is empty without MPI
   target_link_libraries(mssplace_header_check PRIVATE mssplace_mpi)
 endif()
 
 add_executable(mssplace_odr_check support/odr_a.cpp support/odr_b.cpp)
-target_link_libraries(mssplace_odr_check PRIVATE mssplace mssplace_warnings)
+target_link_libraries(mssplace_odr_check PRIVATE mssplace mssplace_app mssplace_warnings)
 target_compile_options(mssplace_odr_check PRIVATE -O0)
 add_test(NAME headers/odr_link COMMAND mssplace_odr_check)
 

@@ -11,9 +11,10 @@
 #include <mssplace/core/parallel.hpp>
 #include <mssplace/data/cameras.hpp>
 #include <mssplace/io/run_config.hpp>
-#include <mssplace/synth/generate.hpp>
 #include <mssplace/train/unimodal.hpp>
-#include <mssplace/viz/plot.hpp>
+#include <mssplace_app/progress/terminal.hpp>
+#include <mssplace_app/synth/generate.hpp>
+#include <mssplace_app/viz/plot.hpp>
 
 #include "command.hpp"
 
@@ -111,6 +112,7 @@ void run(const Args& a) {
   auto cpu_now = [] { return static_cast<double>(std::clock()) / CLOCKS_PER_SEC; };
   data::PlaceDataset test_meta = data::open_oxford(world, {.subset = "test", .cameras = {}, .clouds = false, .images = false}, 0);
   const auto places = detail::places_of(test_meta);
+  TerminalProgress bar;
   for (const auto& b : branches) {
     UnimodalConfig c;
     c.modality = b.modality;
@@ -121,6 +123,7 @@ void run(const Args& a) {
     c.seed = a.seed + 17;
     c.out_dir = a.out + "/" + b.name;
     c.progress = !a.quiet;
+    c.progress_sink = &bar;
     c.validate_every = b.validate_every;
     c.batch_limit = b.batch_limit;
     c.voxel = b.voxel;

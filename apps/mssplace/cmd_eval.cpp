@@ -15,7 +15,6 @@
 #include <mssplace/eval/hnsw.hpp>
 #include <mssplace/eval/report.hpp>
 #include <mssplace/io/safetensors.hpp>
-#include <mssplace/viz/plot.hpp>
 #include <mssplace/train/unimodal.hpp>
 #include <mssplace/data/cameras.hpp>
 #include <string>
@@ -25,6 +24,7 @@
 #include "frame_sources.hpp"
 #include <mssplace/eval/frame_protocol.hpp>
 #include <mssplace/models/raw_pixels.hpp>
+#include <mssplace_app/viz/plot.hpp>
 
 namespace mssplace::cli {
 namespace {
@@ -153,7 +153,7 @@ void run_eval(EvalArgs a) {
                  "eval needs --csv and --descriptors (or --results with --plot to only draw curves)");
   if (evaluating) {
     MSSPLACE_CHECK(!a.csv.empty() && !a.descriptors.empty(), ValueError, "eval needs both --csv and --descriptors");
-    const auto table = eval::read_csv(a.csv);
+    const auto table = io::read_csv(a.csv);
     const auto places = eval::load_places(table);
     const auto desc = computed.defined() ? computed : load_descriptors(a.descriptors, a.key);
     MSSPLACE_CHECK(desc.dim(0) == static_cast<index_t>(places.size()), ShapeError, a.descriptors, ": '", a.key,

@@ -1,10 +1,10 @@
 // mssplace infer: run one model in eval mode on a safetensors batch.
 //   mssplace infer --model NAME --weights W.safetensors --input IN.safetensors --output OUT.safetensors
-// The models are registered by apps/mssplace/infer_<model>.cpp (see infer_registry.hpp);
-// contract names that no file registers yet answer "model NAME is not available yet".
+// The models are the rows of the application layer's inference registry
+// (mssplace_app/infer/registry.hpp).
 // The output holds final_descriptor float32 [B, D] (B = 1 gives [1, D]).
 // Weights that carry the run's configuration (io::RunConfig, written by `train` and `demo`)
-// need no repeated flags: see infer_config.hpp (model, cameras, voxel for raw points,
+// need no repeated flags: see mssplace_app/infer/config.hpp (model, cameras, voxel for raw points,
 // fusion scales); --voxel / --cameras that contradict it are refused.
 #include <algorithm>
 #include <optional>
@@ -12,9 +12,10 @@
 #include <mssplace/io/safetensors.hpp>
 #include <string>
 
+#include <mssplace_app/infer/config.hpp>
+#include <mssplace_app/infer/registry.hpp>
+
 #include "command.hpp"
-#include "infer_config.hpp"
-#include "infer_registry.hpp"
 
 namespace mssplace::cli {
 namespace {
@@ -32,15 +33,8 @@ struct InferArgs {
 };
 
 void run_infer(const InferArgs& a) {
-  const auto& names = infer_model_names();
-  const InferModel* m = nullptr;
-  for (const auto& r : infer_models())
-    if (r.name == a.model) m = &r;
-  if (!m) {
-    MSSPLACE_CHECK(std::find(names.begin(), names.end(), a.model) != names.end(), ValueError, "unknown model '",
-                   a.model, "' (models: ", join(names), ")");
-    fail<ValueError>("model ", a.model, " is not available yet (its branch is not built into this mssplace)");
-  }
+  const InferModel* m = find_infer_model(a.model);
+  MSSPLACE_CHECK(m, ValueError, "unknown model '", a.model, "' (models: ", join(infer_model_names()), ")");
   const io::SafeTensors w = io::SafeTensors::load(a.weights);
   const auto cfg = io::RunConfig::read(w);
   if (cfg) check_model(a.model, *cfg);
@@ -63,11 +57,7 @@ void setup(CLI::App& app) {
   auto voxel = std::make_shared<double>(0.0);
   auto cameras = std::make_shared<std::vector<std::string>>();
   std::string names;
-  for (const auto& n : infer_model_names()) {
-    bool avail = false;
-    for (const auto& r : infer_models()) avail = avail || r.name == n;
-    names += "\n  " + n + (avail ? "" : " (not available yet)");
-  }
+  for (const auto& n : infer_model_names()) names += "\n  " + n;
   app.add_option("--model", a->model, "model name:" + names)->required();
   app.add_option("--weights", a->weights, "weights (.safetensors, PyTorch state-dict names)")->required();
   app.add_option("--input", a->input,

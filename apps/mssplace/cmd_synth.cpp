@@ -3,7 +3,7 @@
 #include <cstdio>
 #include <iostream>
 #include <memory>
-#include <mssplace/synth/generate.hpp>
+#include <mssplace_app/synth/generate.hpp>
 
 #include "command.hpp"
 

@@ -10,6 +10,7 @@
 #include <mssplace/train/bev.hpp>
 #include <mssplace/train/mpi_collective.hpp>
 #include <mssplace/train/unimodal.hpp>
+#include <mssplace_app/progress/terminal.hpp>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -42,6 +43,7 @@ struct Args {
   std::string dataset = "oxford", sequences = "02,05,06";
   mssplace::BevTrainConfig bev{};
   long chunk = -1, checkpoint_every = 0;  // -1: by modality (docs/distributed.md, memory model)
+  int prefetch = 1;
 };
 
 std::vector<std::string> split_list(const std::string& s) {
@@ -63,6 +65,8 @@ void run_bev(const Args& a, const CLI::App& app) {
   c.sequences = split_list(a.sequences);
   c.out_dir = a.out;
   c.progress = !a.quiet;
+  TerminalProgress bar;
+  c.progress_sink = &bar;
   c.seed = a.seed;
   c.use_augment = !a.no_augment;
   c.dynamic_batch = !a.fixed;
@@ -112,8 +116,11 @@ void train(const Args& a, const CLI::App& app, mssplace::Collective* comm) {
   // images ~15 MB per sample (chunks of 128); text needs none.
   c.chunk = a.chunk >= 0 ? a.chunk : c.modality == Modality::lidar ? 16 : c.modality == Modality::text ? 0 : 128;
   c.checkpoint_every = a.checkpoint_every;
+  c.prefetch = a.prefetch;
   c.collective = comm;
   c.progress = c.progress && (!comm || comm->rank() == 0);
+  TerminalProgress bar;
+  c.progress_sink = &bar;
   auto r = train_unimodal(c);
   if (comm && comm->rank() != 0) return;
   std::printf("trained %s (%d epochs): best validation AR@1 %.4f; weights %s\n", a.modality.c_str(), r.epochs,
@@ -193,6 +200,10 @@ mssplace::cli::Register reg{{"train", "Train one branch (lidar, image, semantic,
                                               "bounds memory (0 = never; default: lidar 16, image/semantic 128, text 0)");
                                app.add_option("--checkpoint-every", a->checkpoint_every,
                                               "also checkpoint OUT/last every STEPS batches, for --resume mid-epoch (0 = epoch ends only)")
+                                   ->capture_default_str();
+                               app.add_option("--prefetch", a->prefetch,
+                                              "batches loaded ahead on a background thread while the step runs (0 = none)")
+                                   ->check(CLI::Range(0, 64))
                                    ->capture_default_str();
                                auto* self = &app;
                                app.callback([a, self] { run(*a, *self); });

@@ -5,15 +5,10 @@
 #include <mssplace/ops/blas_kernels.hpp>
 
 #include "command.hpp"
-#include "infer_registry.hpp"
 
 namespace mssplace::cli {
 std::vector<Command>& registry() {
   static std::vector<Command> r;
-  return r;
-}
-std::vector<InferModel>& infer_models() {
-  static std::vector<InferModel> r;
   return r;
 }
 }  // namespace mssplace::cli

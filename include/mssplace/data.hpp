@@ -9,7 +9,6 @@
 #include "mssplace/data/cameras.hpp"
 #include "mssplace/data/cloud_batch.hpp"
 #include "mssplace/data/cloud_io.hpp"
-#include "mssplace/data/csv.hpp"
 #include "mssplace/data/image_io.hpp"
 #include "mssplace/data/kitti.hpp"
 #include "mssplace/data/kitti_bev.hpp"

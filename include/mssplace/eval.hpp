@@ -4,7 +4,6 @@
 // Not included here: mssplace/eval/hnsw.hpp (approximate search). Debian's hnswlib
 // headers define non-inline globals (its SIMD distance pointers), so include
 // hnsw.hpp from exactly one translation unit of a program.
-#include "mssplace/eval/csv.hpp"
 #include "mssplace/eval/frame_protocol.hpp"
 #include "mssplace/eval/knn.hpp"
 #include "mssplace/eval/pointnetvlad.hpp"

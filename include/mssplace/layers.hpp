@@ -16,3 +16,4 @@
 #include "mssplace/layers/sparse_batch_norm.hpp"
 #include "mssplace/layers/sparse_conv.hpp"
 #include "mssplace/layers/sparse_gem.hpp"
+#include "mssplace/layers/sparse_relu.hpp"

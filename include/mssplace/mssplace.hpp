@@ -14,7 +14,5 @@
 #include "mssplace/text.hpp"
 #include "mssplace/data.hpp"
 #include "mssplace/eval.hpp"
-#include "mssplace/viz.hpp"
-#include "mssplace/synth.hpp"
 #include "mssplace/train.hpp"
 #include "mssplace/util.hpp"

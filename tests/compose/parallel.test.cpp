@@ -2,6 +2,7 @@
 
 #include <mssplace/compose/parallel.hpp>
 #include <mssplace/compose/sequential.hpp>
+#include <mssplace/fusion/add.hpp>
 #include <mssplace/layers.hpp>
 #include <mssplace/ops/shape.hpp>
 
@@ -27,8 +28,8 @@ struct ConcatLinear {
 }  // namespace
 
 TEST_SUITE("compose") {
-  TEST_CASE("Parallel feeds every branch the same input and sums their outputs (SumFusion)") {
-    using Net = Parallel<SumFusion<>, Linear<4, 3>, Sequential<Linear<4, 3>, ReLU<>>, Named<"skip", Linear<4, 3>>>;
+  TEST_CASE("Parallel feeds every branch the same input and sums their outputs (Add)") {
+    using Net = Parallel<Add<>, Linear<4, 3>, Sequential<Linear<4, 3>, ReLU<>>, Named<"skip", Linear<4, 3>>>;
     Rng rng(1);
     Net net(rng, {.branches = {{}, {}, {.bias = false}}});
     CHECK(testing::state_dict_keys(net) == std::vector<std::string>{"0.weight", "0.bias", "1.0.weight", "1.0.bias",
@@ -39,7 +40,7 @@ TEST_SUITE("compose") {
     auto a = net.get<0>().forward(ctx, x), b = net.get<1>().forward(ctx, x), c = net.get<2>().forward(ctx, x);
     for (index_t i = 0; i < y.value().numel(); ++i)
       CHECK(y.value()[i] == doctest::Approx(a.value()[i] + b.value()[i] + c.value()[i]));
-    static_assert(Layer<Net> && Fusion<SumFusion<>, Var<float>>);
+    static_assert(Layer<Net> && Fusion<Add<>, Var<float>>);
   }
   TEST_CASE("Parallel with a parametrised fusion visits it under \"fusion\" and backpropagates into all branches") {
     Rng rng(1);

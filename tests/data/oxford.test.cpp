@@ -189,7 +189,7 @@ TEST_SUITE("data") {
       return;
     }
     // The log has no header: give it one and parse it as a CSV.
-    CsvTable t = parse_csv("utime,mode,num_satellites,lat,lon,alt,track,speed\n" + io::read_file(p), p);
+    io::CsvTable t = io::parse_csv("utime,mode,num_satellites,lat,lon,alt,track,speed\n" + io::read_file(p), p);
     CHECK(t.size() == 46447);
     CHECK(t.at(0, "utime") == "1326030975784970");
     const int lat = t.column("lat"), lon = t.column("lon");

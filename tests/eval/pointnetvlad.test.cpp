@@ -4,11 +4,15 @@
 #include <fstream>
 #include <mssplace/eval/pointnetvlad.hpp>
 #include <mssplace/eval/report.hpp>
+#include <mssplace/io/csv.hpp>
 
 #include "support/testing.hpp"
 
 using namespace mssplace;
 using namespace mssplace::eval;
+using io::format_csv;
+using io::parse_csv;
+using io::read_csv;
 namespace fs = std::filesystem;
 
 namespace {
@@ -27,10 +31,10 @@ void write(const fs::path& p, const std::string& text) {
 TEST_SUITE("eval") {
   TEST_CASE("CSV reader: pandas index column, quotes, CRLF, errors with file and line") {
     auto t = parse_csv(",track,note,x\r\n0,a,\"x, \"\"y\"\"\",1.5\r\n\r\n1,b,,2\n", "t.csv");
-    CHECK(t.header == std::vector<std::string>{"", "track", "note", "x"});
-    REQUIRE(t.size() == 2);
-    CHECK(t.cell(0, 2) == "x, \"y\"");
-    CHECK(t.cell(1, 2) == "");
+    CHECK(t.header() == std::vector<std::string>{"", "track", "note", "x"});
+    REQUIRE(t.size() == 2u);
+    CHECK(t.at(0, 2) == "x, \"y\"");
+    CHECK(t.at(1, 2) == "");
     CHECK(t.number(0, 3) == 1.5);
     CHECK(t.find("missing") == -1);
     CHECK_THROWS_WITH_AS(t.column("northing"), doctest::Contains("t.csv: missing column 'northing'"), IoError);
@@ -104,7 +108,7 @@ TEST_SUITE("eval") {
     auto written = write_pointnetvlad_split(s, root / "out");
     CHECK(written.size() == 2);
     auto test = read_csv((root / "out/test.csv").string());
-    CHECK(test.header == s.test_header);
+    CHECK(test.header() == s.test_header);
     auto places = load_places(test);
     CHECK(places[0].in_query);
     CHECK(places[0].northing == doctest::Approx(p1.northing + 10));
@@ -126,13 +130,13 @@ TEST_SUITE("eval") {
     CHECK(s.train_rows.empty());  // the 10-overlap CSVs are not in the shared copy
     // Same rows, same order as evaluation_database.csv (the original pickles' order).
     auto ref = read_csv(base + "/evaluation_database.csv");
-    REQUIRE(ref.size() == 9492);
+    REQUIRE(ref.size() == 9492u);
     const int cr = ref.column("run"), cn = ref.column("northing"), ce = ref.column("easting"), cf = ref.column("file");
     index_t same = 0;
-    for (index_t i = 0; i < ref.size(); ++i) {
-      const auto& row = s.test_rows[static_cast<std::size_t>(i)];
-      same += row[1] == ref.cell(i, cr) && row[3] == ref.cell(i, cn) && row[4] == ref.cell(i, ce) &&
-              ref.cell(i, cf).find(row[2] + ".bin") != std::string::npos;
+    for (std::size_t i = 0; i < ref.size(); ++i) {
+      const auto& row = s.test_rows[i];
+      same += row[1] == ref.at(i, cr) && row[3] == ref.at(i, cn) && row[4] == ref.at(i, ce) &&
+              ref.at(i, cf).find(row[2] + ".bin") != std::string::npos;
     }
     CHECK(same == 9492);
   }

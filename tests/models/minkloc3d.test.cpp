@@ -5,58 +5,14 @@
 #include <mssplace/io/state_dict.hpp>
 #include <limits>
 #include <mssplace/data/cloud_batch.hpp>
-#include <mssplace/models/cloud_infer.hpp>
 #include <mssplace/models/minkloc3d.hpp>
 
+#include "models/minkloc3d_params.hpp"
 #include "support/testing.hpp"
 
 using namespace mssplace;
 
-namespace {
-// tools/golden/minkloc3d_ref.py det_values / det_param, bit for bit.
-std::vector<double> det_values(const std::string& name, index_t n) {
-  std::uint32_t h = 2166136261u;
-  for (unsigned char ch : name) h = (h ^ ch) * 16777619u;
-  std::vector<double> v(static_cast<std::size_t>(n));
-  for (index_t i = 0; i < n; ++i) {
-    std::uint64_t x = (std::uint64_t(h) ^ ((std::uint64_t(i) * 0x9E3779B1ull) & 0xFFFFFFFFull)) & 0xFFFFFFFFull;
-    x ^= x >> 16;
-    x = (x * 0x85EBCA6Bull) & 0xFFFFFFFFull;
-    x ^= x >> 13;
-    x = (x * 0xC2B2AE35ull) & 0xFFFFFFFFull;
-    x ^= x >> 16;
-    v[static_cast<std::size_t>(i)] = double(x) / 4294967296.0 - 0.5;
-  }
-  return v;
-}
-bool ends_with(const std::string& s, const std::string& e) {
-  return s.size() >= e.size() && s.compare(s.size() - e.size(), e.size(), e) == 0;
-}
-template <class M>
-void set_det_params(M& model) {
-  auto set = [](std::string_view nv, auto& p) {
-    const std::string name(nv);
-    const auto& sh = p.value.shape();
-    const auto u = det_values(name, sh.numel());
-    for (index_t i = 0; i < sh.numel(); ++i) {
-      const double x = u[static_cast<std::size_t>(i)];
-      double v;
-      if (ends_with(name, "kernel")) {
-        const double fan = sh.rank() == 3 ? double(sh[0] * sh[1]) : double(sh[0]);
-        v = x * 2 * 1.7 / std::sqrt(fan);
-      } else if (ends_with(name, "bn.weight")) v = 1.0 + 0.4 * x;
-      else if (ends_with(name, "bn.bias")) v = 0.2 * x;
-      else if (ends_with(name, "running_mean")) v = 0.2 * x;
-      else if (ends_with(name, "running_var")) v = 1.0 + x;
-      else if (ends_with(name, "eca.conv.weight")) v = x;
-      else if (name == "head.p") v = 2.5 + x;
-      else FAIL("unexpected parameter " << name);
-      p.value[i] = static_cast<float>(v);
-    }
-  };
-  visit_parameters(model, set);
-}
-}  // namespace
+using testing::set_det_params;
 
 TEST_SUITE("models") {
   TEST_CASE("MinkLoc3Dv2 state dict: names and shapes equal OpenPlaceRecognition's") {
@@ -232,54 +188,6 @@ TEST_SUITE("models") {
     visit_parameters(model, check);
     CHECK(zero == 0);
     CHECK(total > 40);
-  }
-
-  TEST_CASE("infer --model cloud: strict weights, descriptor, and clear errors on bad batches") {
-    auto g = testing::golden("minkloc3d");
-    Rng rng(4);
-    MinkLoc3Dv2<float> model(rng);
-    set_det_params(model);
-    io::SafeTensors w;
-    io::add_state_dict(w, model);
-    const auto coords = g.get<std::int32_t>("coords");
-    const auto feats = g.get<float>("feats");
-    auto out = infer_cloud(w, coords, feats);
-    const auto d = out.get_exact<float>("final_descriptor", io::DType::F32);
-    REQUIRE(d.shape() == Shape{3, 256});
-    const auto want = g.get<double>("descriptor");
-    const double scale = want.array().abs().maxCoeff();
-    for (index_t i = 0; i < d.numel(); ++i) CHECK(std::abs(d[i] - want[i]) < 2e-4 * scale);
-
-    auto bad = [&](Tensor<std::int32_t> c, Tensor<float> f, const char* msg) {
-      CHECK_THROWS_WITH_AS(infer_cloud(w, c, f), doctest::Contains(msg), Error);
-    };
-    // duplicate voxel row in sample of row 5
-    auto dup = Tensor<std::int32_t>::empty(Shape{coords.dim(0) + 1, 4});
-    std::copy_n(coords.data(), coords.numel(), dup.data());
-    std::copy_n(coords.data() + 5 * 4, 4, dup.data() + coords.numel());
-    auto f1 = Tensor<float>::full(Shape{dup.dim(0), 1}, 1.0f);
-    bad(dup, f1, ("sample " + std::to_string(coords[5 * 4]) + ": duplicate voxel").c_str());
-    // batch index beyond the samples present (a gap: sample 3 missing, 4 present)
-    auto gap = coords.clone();
-    gap[0] = 4;
-    bad(gap, feats, "sample 3 is an empty cloud");
-    auto neg = coords.clone();
-    neg[7 * 4] = -1;
-    bad(neg, feats, "batch index -1");
-    auto nanf = feats.clone();
-    nanf[9] = std::numeric_limits<float>::quiet_NaN();
-    bad(coords, nanf, ("sample " + std::to_string(coords[9 * 4]) + " row 9 has a non-finite feature").c_str());
-    bad(Tensor<std::int32_t>(Shape{0, 4}), Tensor<float>(Shape{0, 1}), "empty point cloud");
-    auto far = coords.clone();
-    far[1] = 1000;
-    far[2] = -1000;  // near +-1000 is fine
-    CHECK_NOTHROW(infer_cloud(w, far, feats));
-    far[3] = 1 << 30;
-    bad(far, feats, "out of range");
-    // strict weights: a missing key is reported by name
-    io::SafeTensors w2 = w;
-    w2.tensors.erase("backbone.tconvs.1.kernel");
-    CHECK_THROWS_WITH_AS(infer_cloud(w2, coords, feats), doctest::Contains("backbone.tconvs.1.kernel"), IoError);
   }
 
   TEST_CASE("bad data: clouds that quantise to a single voxel give finite descriptors (eval and train)") {

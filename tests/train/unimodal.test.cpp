@@ -4,8 +4,8 @@
 #include <doctest/doctest.h>
 
 #include <filesystem>
-#include <mssplace/synth/generate.hpp>
 #include <mssplace/train/unimodal.hpp>
+#include <mssplace_app/synth/generate.hpp>
 
 #include "support/testing.hpp"
 

@@ -4,8 +4,8 @@
 //   y = fusion.forward(ctx, {b0(x), b1(x), ...})
 // A Fusion is a type with `using output_type = ...;` and
 // `output_type forward(Context<T>&, const std::vector<branch output>&)`; it may
-// have parameters (visited under its Named name or "fusion"). SumFusion<T>
-// (elementwise sum, MSSPlace's Add) is provided here. Branches are named
+// have parameters (visited under its Named name or "fusion"). The sum is
+// fusion/add.hpp's Add<T> (MSSPlace's camera fusion). Branches are named
 // "0", "1", ... or by Named.
 #include <cstddef>
 #include <tuple>
@@ -15,7 +15,6 @@
 #include "mssplace/compose/checks.hpp"
 #include "mssplace/compose/named.hpp"
 #include "mssplace/core/concepts.hpp"
-#include "mssplace/ops/elementwise.hpp"
 
 namespace mssplace {
 
@@ -24,17 +23,6 @@ template <class F, class X>
 concept Fusion = requires(F& f, Context<scalar_of_t<X>>& ctx, const std::vector<X>& xs) {
   typename F::output_type;
   { f.forward(ctx, xs) } -> std::same_as<typename F::output_type>;
-};
-
-/// Elementwise sum of same-shape inputs (opr.modules.Add).
-template <class T = float>
-struct SumFusion {
-  using scalar_type = T;
-  using output_type = Var<T>;
-  struct Options {};
-  SumFusion() = default;
-  explicit SumFusion(Rng&, Options = {}) {}
-  output_type forward(Context<T>&, const std::vector<Var<T>>& xs) { return ops::sum(xs); }
 };
 
 namespace detail {

@@ -34,13 +34,6 @@ inline bool in_parallel() {
   return false;
 #endif
 }
-inline int thread_id() {
-#ifdef MSSPLACE_OMP
-  return omp_get_thread_num();
-#else
-  return 0;
-#endif
-}
 
 /// Runs f(i) for i in [begin, end). Runs serially when the range has fewer
 /// than min_parallel iterations (small ops are faster on one thread) or when

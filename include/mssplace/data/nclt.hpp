@@ -15,7 +15,7 @@ namespace mssplace::data {
 
 inline PlaceDataset open_nclt(const std::string& root, PlaceDatasetOptions o = {}) {
   const PlaceCsv csv("open_nclt", root, o, DatasetKind::nclt);
-  const CsvTable& t = csv.table;
+  const io::CsvTable& t = csv.table;
   const int c_img = o.per_camera_inputs() && !o.cameras.empty() ? t.column("image") : t.find("image");
   auto rows = csv.rows([&](PlaceRow& row, std::size_t r) {
     row.in_query = true;

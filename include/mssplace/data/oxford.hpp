@@ -20,7 +20,7 @@ inline std::string oxford_cloud_dir(const std::string& subset) {
 /// Opens <root>/<subset>.csv. expected_points: required points per file (0 = any).
 inline PlaceDataset open_oxford(const std::string& root, PlaceDatasetOptions o = {}, index_t expected_points = 4096) {
   const PlaceCsv csv("open_oxford", root, o, DatasetKind::oxford);
-  const CsvTable& t = csv.table;
+  const io::CsvTable& t = csv.table;
   const int c_q = t.find("in_query");
   std::map<std::string, int> cam_col;
   if (o.per_camera_inputs())

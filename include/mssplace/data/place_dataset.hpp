@@ -24,9 +24,9 @@
 #include "mssplace/core/tensor.hpp"
 #include "mssplace/data/cameras.hpp"
 #include "mssplace/data/cloud_io.hpp"
-#include "mssplace/data/csv.hpp"
 #include "mssplace/data/image_io.hpp"
 #include "mssplace/data/sample.hpp"
+#include "mssplace/io/csv.hpp"
 #include "mssplace/text/text_inputs.hpp"
 
 namespace mssplace::data {
@@ -206,7 +206,7 @@ class PlaceDataset {
         const std::string p = root_ + "/" + r.track + "/descriptions/" + cam + ".csv";
         auto& m = descriptions_[key];
         if (!std::filesystem::exists(p)) continue;  // reported per row by text_problem
-        CsvTable t = read_csv(p);
+        io::CsvTable t = io::read_csv(p);
         int ts = -1, tx = -1;
         for (const char* n : {"timestamp", "image", "image_ts", "ts"})
           if (ts < 0) ts = t.find(n);
@@ -249,7 +249,7 @@ class PlaceDataset {
 /// fields (cloud path, image timestamps, in_query) in rows()'s callback.
 struct PlaceCsv {
   std::string path;
-  CsvTable table;
+  io::CsvTable table;
   int track = -1, pointcloud = -1, northing = -1, easting = -1;
 
   PlaceCsv(const char* who, const std::string& root, const PlaceDatasetOptions& o, DatasetKind kind) {
@@ -257,7 +257,7 @@ struct PlaceCsv {
                    o.subset, "' (expected train, val or test)");
     for (const auto& c : o.cameras) check_camera(c, kind);
     path = root + "/" + o.subset + ".csv";
-    table = read_csv(path);
+    table = io::read_csv(path);
     track = table.column("track");
     pointcloud = table.column("pointcloud");
     northing = table.column("northing");

@@ -20,8 +20,8 @@
 #include <string>
 #include <vector>
 
-#include "mssplace/eval/csv.hpp"
 #include "mssplace/io/atomic_file.hpp"
+#include "mssplace/io/csv.hpp"
 
 namespace mssplace::eval {
 
@@ -82,15 +82,15 @@ struct LocationRow {
   double northing, easting;
 };
 inline std::vector<LocationRow> read_locations(const std::filesystem::path& file) {
-  const CsvTable t = read_csv(file.string());
+  const io::CsvTable t = io::read_csv(file.string());
   const int ct = t.column("timestamp"), cn = t.column("northing"), ce = t.column("easting");
   std::vector<LocationRow> out;
-  out.reserve(static_cast<std::size_t>(t.size()));
-  for (index_t r = 0; r < t.size(); ++r) {
-    const std::string& ts = t.cell(r, ct);
+  out.reserve(t.size());
+  for (std::size_t r = 0; r < t.size(); ++r) {
+    const std::string& ts = t.at(r, ct);
     MSSPLACE_CHECK(!ts.empty() && std::all_of(ts.begin(), ts.end(), [](char c) { return c >= '0' && c <= '9'; }),
                    IoError, file.string(), ": line ", r + 2, ": timestamp '", ts, "' is not an integer");
-    out.push_back({ts, t.cell(r, cn), t.cell(r, ce), t.number(r, cn), t.number(r, ce)});
+    out.push_back({ts, t.at(r, cn), t.at(r, ce), t.number(r, cn), t.number(r, ce)});
   }
   return out;
 }
@@ -156,12 +156,12 @@ inline std::vector<std::string> write_pointnetvlad_split(const PointNetVladSplit
   std::vector<std::string> written;
   if (!s.test_rows.empty()) {
     const auto p = (out_dir / "test.csv").string();
-    io::write_file_atomic(p, format_csv(s.test_header, s.test_rows));
+    io::write_file_atomic(p, io::format_csv(s.test_header, s.test_rows));
     written.push_back(p);
   }
   if (!s.train_rows.empty()) {
     const auto p = (out_dir / "train.csv").string();
-    io::write_file_atomic(p, format_csv(s.train_header, s.train_rows));
+    io::write_file_atomic(p, io::format_csv(s.train_header, s.train_rows));
     written.push_back(p);
   }
   return written;

@@ -13,26 +13,26 @@
 #include <string>
 #include <vector>
 
-#include "mssplace/eval/csv.hpp"
 #include "mssplace/eval/recall.hpp"
+#include "mssplace/io/csv.hpp"
 
 namespace mssplace::eval {
 
-inline std::vector<Place> load_places(const CsvTable& t) {
+inline std::vector<Place> load_places(const io::CsvTable& t) {
   const int ct = t.column("track"), cn = t.column("northing"), ce = t.column("easting");
   const int cq = t.find("in_query");
-  std::vector<Place> out(static_cast<std::size_t>(t.size()));
-  for (index_t r = 0; r < t.size(); ++r) {
-    Place& p = out[static_cast<std::size_t>(r)];
-    p.track = t.cell(r, ct);
-    MSSPLACE_CHECK(!p.track.empty(), IoError, t.source, ": line ", r + 2, ": empty track name");
+  std::vector<Place> out(t.size());
+  for (std::size_t r = 0; r < t.size(); ++r) {
+    Place& p = out[r];
+    p.track = t.at(r, ct);
+    MSSPLACE_CHECK(!p.track.empty(), IoError, t.path(), ": line ", r + 2, ": empty track name");
     p.northing = t.number(r, cn);
     p.easting = t.number(r, ce);
     p.in_query = cq < 0 ? true : t.boolean(r, cq);
   }
   return out;
 }
-inline std::vector<Place> load_places(const std::string& csv_path) { return load_places(read_csv(csv_path)); }
+inline std::vector<Place> load_places(const std::string& csv_path) { return load_places(io::read_csv(csv_path)); }
 
 namespace detail {
 inline nlohmann::ordered_json number_or_null(double v) {

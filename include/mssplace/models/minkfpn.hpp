@@ -17,9 +17,9 @@
 #include <utility>
 #include <vector>
 
-#include "mssplace/layers/eca.hpp"
 #include "mssplace/layers/sparse_batch_norm.hpp"
 #include "mssplace/layers/sparse_conv.hpp"
+#include "mssplace/models/sparse_blocks.hpp"
 #include "mssplace/sparse/elementwise.hpp"
 
 namespace mssplace {

@@ -13,6 +13,24 @@
 
 namespace mssplace::ops {
 
+// The one GeM derivation, shared by the dense kernels below and sparse::gem
+// (sparse/pooling.hpp). Over a set of m values x_i (a row here, a sample's
+// voxels there): s = (1/m) sum_i xc_i^p with xc = max(x, eps); y = s^(1/p).
+//   dy/dx_i = (1/p) s^(1/p-1) (1/m) p xc_i^(p-1) [x_i >= eps] = y / (m s) xc_i^(p-1) [x_i >= eps]
+//     (s^(1/p-1) = y/s; PyTorch's clamp(min) passes the gradient where x >= eps);
+//   y = exp(log(s)/p)  =>  dy/dp = y (-log(s)/p^2 + (1/p) (ds/dp)/s),  ds/dp = (1/m) sum_i xc_i^p log xc_i.
+// A is the arithmetic type (T for the dense kernels, double for the sparse sums).
+/// g dy/dx_i / xc_i^(p-1) (zero where x_i < eps): the upstream gradient g times y / (m s).
+template <class A>
+A gem_dx_scale(A g, A y, A s, A m) {
+  return g * y / (m * s);
+}
+/// g dy/dp, with ds_dp = (1/m) sum_i xc_i^p log xc_i.
+template <class A>
+A gem_dp(A g, A y, A s, A ds_dp, A p) {
+  return g * y * (-std::log(s) / (p * p) + ds_dp / (p * s));
+}
+
 namespace detail {
 template <class T>
 using ConstRowArray = Eigen::Map<const Eigen::Array<T, Eigen::Dynamic, 1>>;  // unaligned row view
@@ -20,12 +38,8 @@ template <class T>
 using RowArray = Eigen::Map<Eigen::Array<T, Eigen::Dynamic, 1>>;
 
 /// GeM over rows of a [rows, m] tensor; out has rows elements (shape out_shape).
-// Forward per row r: s_r = (1/m) sum_i xc_i^p with xc = max(x, eps); y_r = s_r^(1/p).
-// Backward (x^p evaluated as exp(p log xc), recomputed instead of cached):
-//   dy_r/dx_i = (1/p) s_r^(1/p-1) (1/m) p xc_i^(p-1) [x_i >= eps] = y_r / (m s_r) xc_i^(p-1) [x_i >= eps]
-//     (s^(1/p-1) = y/s; PyTorch's clamp(min) passes the gradient where x >= eps);
-//   y_r = exp(log(s_r)/p)  =>  dy_r/dp = y_r (-log(s_r)/p^2 + (1/p) (ds_r/dp)/s_r),
-//     ds_r/dp = (1/m) sum_i xc_i^p log xc_i;  dp += sum_r g_r dy_r/dp.
+// Forward per row r: s_r = (1/m) sum_i xc_i^p, y_r = s_r^(1/p); backward by gem_dx_scale / gem_dp
+// (x^p evaluated as exp(p log xc), recomputed instead of cached); dp += sum_r g_r dy_r/dp.
 template <class T>
 Var<T> gem_rows(const char* op, const Var<T>& x, const Var<T>& p, double eps, index_t rows, index_t m,
                 const Shape& out_shape) {
@@ -62,13 +76,13 @@ Var<T> gem_rows(const char* op, const Var<T>& x, const Var<T>& p, double eps, in
       const ConstRowArray<T> xr(xp + r * m, m);
       const Eigen::Array<T, Eigen::Dynamic, 1> lx = xr.max(e).log();
       if (gx) {
-        const T coef = gr * y / (T(m) * s);
+        const T coef = gem_dx_scale(gr, y, s, T(m));
         RowArray<T> dr(gx->data() + r * m, m);
         dr += coef * ((pv - T(1)) * lx).exp() * (xr >= e).template cast<T>();
       }
       if (gp) {
         const T ds = ((pv * lx).exp() * lx).sum() / T(m);
-        dp_rows[static_cast<std::size_t>(r)] = gr * y * (-std::log(s) / (pv * pv) + ds / (pv * s));
+        dp_rows[static_cast<std::size_t>(r)] = gem_dp(gr, y, s, ds, pv);
       }
     }, min_par);
     if (gp) {

@@ -23,15 +23,6 @@
 
 namespace mssplace::ops::detail {
 
-/// Name of the GEMM backend compiled in ("openblas" or "eigen").
-inline const char* gemm_backend() {
-#ifdef MSSPLACE_HAS_BLAS
-  return "openblas";
-#else
-  return "eigen";
-#endif
-}
-
 /// Which kernel single-threaded float GEMMs use: automatic (see above), always
 /// the library's (OpenBLAS / Eigen), or always our AVX-512 one (where compiled).
 enum class GemmKernel { automatic, library, avx512 };

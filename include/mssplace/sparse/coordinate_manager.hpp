@@ -62,11 +62,9 @@ class CoordinateManager {
       MSSPLACE_CHECK(count[static_cast<std::size_t>(b)] > 0, ValueError, "sparse: sample ", b,
                      " has no points (batch indices must be 0..B-1 without gaps; B = ", batch_size_, ")");
     maps_[stride] = std::move(m);
-    input_stride_ = stride;
   }
 
   int batch_size() const { return batch_size_; }
-  int input_stride() const { return input_stride_; }
   bool has_map(int stride) const { return maps_.count(stride) != 0; }
   const CoordinateMap<D>& map(int stride) const { return *map_ptr(stride); }
   std::shared_ptr<const CoordinateMap<D>> map_ptr(int stride) const {
@@ -128,7 +126,6 @@ class CoordinateManager {
   std::map<int, std::shared_ptr<CoordinateMap<D>>> maps_;
   std::map<std::tuple<int, int, int, int, bool>, std::shared_ptr<const KernelMap>> kernel_maps_;
   int batch_size_ = 0;
-  int input_stride_ = 1;
   std::size_t builds_ = 0, hits_ = 0;
 };
 

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "mssplace/core/parallel.hpp"
+#include "mssplace/ops/gem.hpp"
 #include "mssplace/sparse/sparse_tensor.hpp"
 
 namespace mssplace::sparse {
@@ -98,8 +99,8 @@ SparseTensor<D, T> broadcast_mul(const SparseTensor<D, T>& x, const Var<T>& s) {
 }
 
 /// GeM per sample: c = max(f, eps), y = c^p, m_b = mean_{v in b} y_v, g_b = m_b^(1/p), [B, C].
-/// Backward: dg/dm = g / (p m); dm/df_v = p y_v / (c_v n_b) where f_v >= eps (clamp), else 0;
-///   dg/dp = g (-ln m / p^2 + mean(y ln c) / (p m)).
+/// Backward: the dense GeM's derivation (ops::gem_dx_scale / gem_dp, ops/gem.hpp) over the
+/// n_b voxels of each sample, in double; c_v^(p-1) is evaluated as y_v / f_v (f_v >= eps).
 template <int D, class T>
 Var<T> gem(const SparseTensor<D, T>& x, const Var<T>& p, double eps = 1e-6) {
   check_shape("sparse::gem", "p", p.shape(), Shape{1});
@@ -135,7 +136,8 @@ Var<T> gem(const SparseTensor<D, T>& x, const Var<T>& p, double eps = 1e-6) {
     for (int b = 0; b < B; ++b)
       for (index_t j = 0; j < C; ++j) {
         const auto i = static_cast<std::size_t>(b * C + j);
-        coef[i] = double(G[i]) * double(gv[static_cast<index_t>(i)]) / (m[i] * double(n[static_cast<std::size_t>(b)]));
+        coef[i] = ops::gem_dx_scale(double(G[i]), double(gv[static_cast<index_t>(i)]), m[i],
+                                            double(n[static_cast<std::size_t>(b)]));
       }
     if (auto* gx = c.grad_sink(f)) {
       T* DX = gx->data();
@@ -158,8 +160,8 @@ Var<T> gem(const SparseTensor<D, T>& x, const Var<T>& p, double eps = 1e-6) {
       for (int b = 0; b < B; ++b)
         for (index_t j = 0; j < C; ++j) {
           const auto i = static_cast<std::size_t>(b * C + j);
-          const double mi = m[i], gi = gv[static_cast<index_t>(i)];
-          dp += double(G[i]) * gi * (-std::log(mi) / (P * P) + yl[i] / (double(n[static_cast<std::size_t>(b)]) * P * mi));
+          dp += ops::gem_dp(double(G[i]), double(gv[static_cast<index_t>(i)]), m[i],
+                                    yl[i] / double(n[static_cast<std::size_t>(b)]), P);
         }
       (*gp)[0] += T(dp);
     }

@@ -129,6 +129,7 @@ struct BevTrainConfig {
   index_t max_batches_per_epoch = 0;
   int validate_every = 1;
   bool progress = true;
+  ProgressSink* progress_sink = nullptr;            ///< where epoch progress goes (the CLI passes its terminal bar)
   index_t eval_batch = 32;
 };
 
@@ -262,7 +263,7 @@ BevTrainResult train_bev_model(const BevTrainConfig& c, Model& model) {
       return sum / static_cast<double>(sp.val.size());
     };
   TrainerOptions to{.epochs = c.epochs, .milestones = c.milestones, .seed = c.seed, .out_dir = c.out_dir,
-                    .progress = c.progress, .max_batches_per_epoch = c.max_batches_per_epoch, .label = "bev",
+                    .progress = c.progress, .progress_sink = c.progress_sink, .max_batches_per_epoch = c.max_batches_per_epoch, .label = "bev",
                     .validate_every = c.validate_every};
   to.metadata[io::RunConfig::metadata_key] = bev_run_config(c, sp.train.images[0].width, sp.train.images[0].height).to_json().dump();
   BevTrainResult r;

@@ -17,7 +17,8 @@
 // Large batches and several processes: when the batch exceeds `chunk`, or the
 // run has several ranks (`collective`), the step is the multi-stage step
 // (train/multistage_step.hpp); otherwise the whole batch goes on one tape.
-// Only rank 0 writes logs and checkpoints and shows progress.
+// Only rank 0 writes logs and checkpoints and reports progress (to the host's
+// ProgressSink, util/progress.hpp: the library prints nothing itself).
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -30,6 +31,7 @@
 #include <string>
 #include <vector>
 
+#include "mssplace/data/loader.hpp"
 #include "mssplace/io/state_dict.hpp"
 #include "mssplace/loss/triplet_margin.hpp"
 #include "mssplace/mining/miner_concept.hpp"
@@ -49,7 +51,8 @@ struct TrainerOptions {
   double gamma = 0.1;
   std::uint64_t seed = 3121999;
   std::string out_dir;                  ///< where log.jsonl, best/last checkpoints go ("" = nowhere)
-  bool progress = true;
+  bool progress = true;                 ///< report to progress_sink (false: silence it)
+  ProgressSink* progress_sink = nullptr; ///< where rank 0 reports epoch progress (nullptr: nowhere; the CLI's terminal bar)
   index_t max_batches_per_epoch = 0;    ///< 0 = all
   std::string label = "train";
   int validate_every = 1;               ///< validate every k epochs (and always after the last one)
@@ -58,6 +61,7 @@ struct TrainerOptions {
   index_t checkpoint_every = 0;         ///< also checkpoint after every k batches of an epoch (0 = epoch ends only)
   Collective* collective = nullptr;     ///< the ranks of a data-parallel run (nullptr: one process)
   std::uint64_t run_hash = 0;           ///< hash of the configuration and data; must agree on every rank
+  int prefetch = 0;                     ///< batches loaded ahead on a background thread (0: each in its step)
 };
 
 /// One epoch's line of log.jsonl.
@@ -136,31 +140,41 @@ class Trainer {
     log.batch_size = pos_.batch_size;
     log.skipped_batches = sampler.skipped_batches();
     log.lr = opt_.lr();
-    std::optional<Progress> bar;
-    if (o_.progress && comm().rank() == 0)
-      bar.emplace(o_.label + " e" + std::to_string(e), static_cast<long long>(batches.size()));
+    ProgressTask bar(o_.progress && comm().rank() == 0 ? o_.progress_sink : nullptr, o_.label + " e" + std::to_string(e),
+                     static_cast<long long>(batches.size()));
     const auto t0 = std::chrono::steady_clock::now();
     const double seconds_before = pos_.seconds, comm_before = comm().seconds();
+    // Batch b is loaded with its own Rng (seed, e, b + 1), on the loader's thread when prefetching:
+    // the same batches whatever the timing, loading overlapping the previous steps.
+    std::vector<std::vector<index_t>> order;
+    for (std::size_t b = static_cast<std::size_t>(pos_.step); b < batches.size(); ++b) order.push_back({static_cast<index_t>(b)});
+    data::PrefetchLoader<Batch> loader(
+        [&](index_t b, Rng&) {
+          Rng rng(mix_seed(o_.seed, static_cast<std::uint64_t>(e), static_cast<std::uint64_t>(b) + 1));
+          return hooks.load(batches[static_cast<std::size_t>(b)], rng);
+        },
+        std::move(order), {.workers = o_.prefetch > 0 ? 1 : 0, .queue = std::max(1, o_.prefetch)});
     for (std::size_t b = static_cast<std::size_t>(pos_.step); b < batches.size(); ++b) {
-      const StepStats s = step(batches[b], positions, hooks, e, b, batches.size());
+      Batch batch = std::move(loader.next()->front());
+      const StepStats s = step(batch, batches[b], positions, hooks, e, b, batches.size());
       pos_.sum_loss += s.loss;
       pos_.sum_rate += s.non_zero_rate;
       pos_.sum_pos += s.mean_pos_dist;
       pos_.sum_neg += s.mean_neg_dist;
       pos_.step = static_cast<index_t>(b + 1);
       if (bar)
-        bar->update(static_cast<long long>(b + 1),
-                    {{"loss", Progress::fmt(s.loss, "%.4f")},
-                     {"nz", Progress::fmt(s.non_zero_rate, "%.2f")},
-                     {"trip", std::to_string(s.num_non_zero) + "/" + std::to_string(s.num_triplets)},
-                     {"bs", std::to_string(pos_.batch_size)},
-                     {"lr", Progress::fmt(opt_.lr(), "%.0e")}});
+        bar.update(static_cast<long long>(b + 1),
+                   {{"loss", format_number(s.loss, "%.4f")},
+                    {"nz", format_number(s.non_zero_rate, "%.2f")},
+                    {"trip", std::to_string(s.num_non_zero) + "/" + std::to_string(s.num_triplets)},
+                    {"bs", std::to_string(pos_.batch_size)},
+                    {"lr", format_number(opt_.lr(), "%.0e")}});
       if (o_.checkpoint_every > 0 && pos_.step % o_.checkpoint_every == 0 && b + 1 < batches.size() && writes()) {
         pos_.seconds = seconds_before + std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         save_checkpoint(o_.out_dir + "/last");
       }
     }
-    if (bar) bar->finish();
+    bar.end();
     const double nb = static_cast<double>(batches.size());
     log.batches = static_cast<index_t>(batches.size());
     log.loss = pos_.sum_loss / nb;
@@ -221,10 +235,8 @@ class Trainer {
 
  private:
   template <class Batch, class T>
-  StepStats step(const std::vector<index_t>& rows, const std::vector<Position>& positions,
+  StepStats step(const Batch& batch, const std::vector<index_t>& rows, const std::vector<Position>& positions,
                  const TrainingHooks<Batch, T>& hooks, int e, std::size_t b, std::size_t nb) {
-    Rng rng(mix_seed(o_.seed, static_cast<std::uint64_t>(e), b + 1));
-    Batch batch = hooks.load(rows, rng);
     const std::uint64_t seed = mix_seed(o_.seed ^ 0x5bd1e995ULL, static_cast<std::uint64_t>(e), b + 1);
     std::vector<Position> bp;
     for (index_t r : rows) bp.push_back(positions[static_cast<std::size_t>(r)]);

@@ -74,10 +74,12 @@ struct UnimodalConfig {
   index_t eval_batch = 32;
   index_t max_batches_per_epoch = 0;
   bool progress = true;
+  ProgressSink* progress_sink = nullptr;            ///< where epoch progress goes (the CLI passes its terminal bar)
   int validate_every = 1;                          ///< validation AR@1 every k epochs (and after the last)
   std::string resume;                              ///< checkpoint prefix (OUT/last) to continue from
   index_t chunk = 0;                               ///< multi-stage step above this many samples per rank (0 = never)
   index_t checkpoint_every = 0;                    ///< mid-epoch checkpoints every k batches (0 = epoch ends only)
+  int prefetch = 1;                                ///< batches loaded ahead on a background thread (0 = none)
   Collective* collective = nullptr;                ///< data-parallel ranks (nullptr: one process)
 };
 
@@ -367,12 +369,12 @@ inline UnimodalResult train_unimodal(const UnimodalConfig& c) {
     return ar;
   };
   TrainerOptions to{.epochs = c.epochs, .milestones = c.milestones, .seed = c.seed, .out_dir = c.out_dir,
-                    .progress = c.progress, .max_batches_per_epoch = c.max_batches_per_epoch,
+                    .progress = c.progress, .progress_sink = c.progress_sink, .max_batches_per_epoch = c.max_batches_per_epoch,
                     .label = std::string(modality_name(c.modality)), .validate_every = c.validate_every,
                     .metadata = {{io::RunConfig::metadata_key, run_config(c, train_ds).to_json().dump()}},
 
                     .chunk = c.chunk, .checkpoint_every = c.checkpoint_every, .collective = c.collective,
-                    .run_hash = hash};
+                    .run_hash = hash, .prefetch = c.prefetch};
   auto finish = [&](auto& trainer) {
     if (!c.resume.empty()) trainer.resume(c.resume);
     trainer.fit(detail::positions_of(train_ds), hooks);

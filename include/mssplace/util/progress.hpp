@@ -1,12 +1,9 @@
 #pragma once
-// Progress: a terminal progress bar for long work (epochs, batches, synth,
-// evaluation). On a terminal it redraws one line ("\r"); when the output is
-// not a terminal (CI, a log file) it prints a plain line at most every
-// `plain_interval` seconds and at the end, so logs stay readable.
-//   [train e3] 120/400 [#####.....] 30%  loss 0.41  nz 0.62  bs 22  lr 1e-3  ETA 1:52
-#include <unistd.h>
-
-#include <chrono>
+// ProgressSink: how long work (the trainer's epochs) reports progress to its
+// host. The library never prints on behalf of its host: it reports to the sink
+// the host passes (TrainerOptions::progress_sink) and to nothing without one.
+// The terminal bar of the command-line tool is one such sink, in the
+// application layer (mssplace_app/progress/terminal.hpp).
 #include <cstdio>
 #include <string>
 #include <utility>
@@ -14,74 +11,48 @@
 
 namespace mssplace {
 
-class Progress {
- public:
-  Progress(std::string label, long long total, std::FILE* out = stderr, double plain_interval = 10.0)
-      : label_(std::move(label)), total_(total), out_(out), tty_(::isatty(::fileno(out)) != 0),
-        interval_(plain_interval), start_(clock::now()), last_(start_ - std::chrono::hours(1)) {}
-  Progress(const Progress&) = delete;
-  Progress& operator=(const Progress&) = delete;
-  ~Progress() {
-    if (!finished_) finish();
-  }
+/// (name, value) pairs shown after the bar, e.g. {"loss", "0.4100"}.
+using ProgressFields = std::vector<std::pair<std::string, std::string>>;
 
-  /// Sets the number of completed units and the fields shown after the bar.
-  void update(long long done, std::vector<std::pair<std::string, std::string>> fields = {}) {
-    done_ = done;
-    fields_ = std::move(fields);
-    const auto now = clock::now();
-    const double since = std::chrono::duration<double>(now - last_).count();
-    if (tty_ ? since >= 0.1 : since >= interval_) {
-      last_ = now;
-      draw(false);
-    }
+class ProgressSink {
+ public:
+  virtual ~ProgressSink() = default;
+  /// A task of `total` units begins (e.g. "train e3", 400 batches).
+  virtual void begin(const std::string& label, long long total) = 0;
+  /// `done` units of the task are complete.
+  virtual void update(long long done, const ProgressFields& fields) = 0;
+  /// The task ended (also when it stopped early on an exception).
+  virtual void end() = 0;
+};
+
+/// printf-style formatting of one field value.
+inline std::string format_number(double v, const char* f = "%.4g") {
+  char b[64];
+  std::snprintf(b, sizeof b, f, v);
+  return b;
+}
+
+/// One task on a sink (or on nothing when the sink is null): begin on
+/// construction, end on end() or destruction, whichever comes first.
+class ProgressTask {
+ public:
+  ProgressTask(ProgressSink* sink, const std::string& label, long long total) : sink_(sink) {
+    if (sink_) sink_->begin(label, total);
   }
-  void finish() {
-    finished_ = true;
-    draw(true);
+  ProgressTask(const ProgressTask&) = delete;
+  ProgressTask& operator=(const ProgressTask&) = delete;
+  ~ProgressTask() { end(); }
+  explicit operator bool() const { return sink_ != nullptr; }
+  void update(long long done, const ProgressFields& fields = {}) {
+    if (sink_) sink_->update(done, fields);
   }
-  double elapsed() const { return std::chrono::duration<double>(clock::now() - start_).count(); }
-  static std::string fmt(double v, const char* f = "%.4g") {
-    char b[64];
-    std::snprintf(b, sizeof b, f, v);
-    return b;
-  }
-  static std::string duration(double s) {
-    if (!(s >= 0) || s > 1e7) return "?";
-    const long t = static_cast<long>(s + 0.5);
-    char b[32];
-    if (t >= 3600) std::snprintf(b, sizeof b, "%ld:%02ld:%02ld", t / 3600, (t / 60) % 60, t % 60);
-    else std::snprintf(b, sizeof b, "%ld:%02ld", t / 60, t % 60);
-    return b;
+  void end() {
+    if (sink_) sink_->end();
+    sink_ = nullptr;
   }
 
  private:
-  using clock = std::chrono::steady_clock;
-  void draw(bool final) {
-    const double el = elapsed();
-    const double frac = total_ > 0 ? static_cast<double>(done_) / static_cast<double>(total_) : 1.0;
-    std::string line = "[" + label_ + "] " + std::to_string(done_) + "/" + std::to_string(total_) + " ";
-    if (tty_) {
-      const int w = 20, filled = static_cast<int>(frac * w + 1e-9);
-      line += "[" + std::string(static_cast<std::size_t>(filled), '#') + std::string(static_cast<std::size_t>(w - filled), '.') + "] ";
-    }
-    line += std::to_string(static_cast<int>(frac * 100)) + "%";
-    for (const auto& [k, v] : fields_) line += "  " + k + " " + v;
-    if (final) line += "  done in " + duration(el);
-    else if (done_ > 0) line += "  ETA " + duration(el / static_cast<double>(done_) * static_cast<double>(total_ - done_));
-    if (tty_) std::fprintf(out_, "\r\033[K%s%s", line.c_str(), final ? "\n" : "");
-    else std::fprintf(out_, "%s\n", line.c_str());
-    std::fflush(out_);
-  }
-
-  std::string label_;
-  long long total_, done_ = 0;
-  std::FILE* out_;
-  bool tty_;
-  double interval_;
-  clock::time_point start_, last_;
-  std::vector<std::pair<std::string, std::string>> fields_;
-  bool finished_ = false;
+  ProgressSink* sink_;
 };
 
 }  // namespace mssplace
