@@ -96,11 +96,6 @@ if(PROJECT_IS_TOP_LEVEL)
     add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
     add_link_options(-fsanitize=address,undefined -fno-sanitize-recover=all)
   endif()
-  # What only programs do (apps/common/: re-executing with OpenBLAS's AVX-512
-  # kernels): linked by the CLI, the examples and the benchmarks, never by the library.
-  add_library(mssplace_apps_common INTERFACE)
-  target_include_directories(mssplace_apps_common INTERFACE ${PROJECT_SOURCE_DIR}/apps/common)
-  target_link_libraries(mssplace_apps_common INTERFACE mssplace)
   add_library(mssplace_native INTERFACE)
   option(MSSPLACE_NATIVE "Compile our tests/benchmarks/apps with -march=native" ON)
   if(MSSPLACE_NATIVE)
@@ -108,6 +103,9 @@ if(PROJECT_IS_TOP_LEVEL)
   endif()
 endif()
 
+# The application layer (app/: synth, viz, progress, infer, recipes): used by the
+# CLI, the examples, the benchmarks and the tests; not installed (app/CMakeLists.txt).
+add_subdirectory(app)
 if(MSSPLACE_BUILD_APPS)
   add_subdirectory(apps)
 endif()

@@ -5,7 +5,7 @@ find_package(CLI11 REQUIRED)
 file(GLOB _cmd_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/mssplace/*.cpp)
 add_executable(mssplace_cli ${_cmd_srcs})
 set_target_properties(mssplace_cli PROPERTIES OUTPUT_NAME mssplace RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
-target_link_libraries(mssplace_cli PRIVATE mssplace mssplace_apps_common mssplace_warnings mssplace_native CLI11::CLI11)
+target_link_libraries(mssplace_cli PRIVATE mssplace mssplace_app mssplace_warnings mssplace_native CLI11::CLI11)
 if(TARGET mssplace::hnswlib)  # cmd_eval.cpp: --hnsw
   target_link_libraries(mssplace_cli PRIVATE mssplace::hnswlib)
 endif()

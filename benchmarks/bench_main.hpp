@@ -1,12 +1,12 @@
 #pragma once
 // main() of every benchmark binary: Google Benchmark's BENCHMARK_MAIN plus the
-// OpenBLAS kernel choice of apps/common/blas_reexec.hpp (recorded in the context
+// OpenBLAS kernel choice of app/mssplace_app/platform/blas_reexec.hpp (recorded in the context
 // as blas_kernels, so JSON results say which GEMM kernels ran).
 #include <benchmark/benchmark.h>
 
 #include <mssplace/kernels/blas.hpp>
 
-#include "blas_reexec.hpp"
+#include "mssplace_app/platform/blas_reexec.hpp"
 
 #define MSSPLACE_BENCHMARK_MAIN()                                             \
   int main(int argc, char** argv) {                                           \

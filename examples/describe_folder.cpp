@@ -25,7 +25,7 @@
 #include <mssplace/layers/gem.hpp>
 #include <mssplace/layers/pool2d.hpp>
 #include <mssplace/models/image_branch.hpp>
-#include "blas_reexec.hpp"  // apps/common/: OpenBLAS kernel choice, programs only
+#include "mssplace_app/platform/blas_reexec.hpp"  // application layer: OpenBLAS kernel choice, programs only
 #include <string>
 #include <vector>
 

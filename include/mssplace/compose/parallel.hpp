@@ -4,8 +4,8 @@
 //   y = fusion.forward(ctx, {b0(x), b1(x), ...})
 // A Fusion is a type with `using output_type = ...;` and
 // `output_type forward(Context<T>&, const std::vector<branch output>&)`; it may
-// have parameters (visited under its Named name or "fusion"). SumFusion<T>
-// (elementwise sum, MSSPlace's Add) is provided here. Branches are named
+// have parameters (visited under its Named name or "fusion"). The sum is
+// fusion/add.hpp's Add<T> (MSSPlace's camera fusion). Branches are named
 // "0", "1", ... or by Named.
 #include <cstddef>
 #include <tuple>
@@ -16,22 +16,10 @@
 #include "mssplace/compose/named.hpp"
 #include "mssplace/contracts/layer.hpp"
 #include "mssplace/contracts/metric_learning.hpp"
-#include "mssplace/ops/elementwise.hpp"
 
 namespace mssplace {
 
 // The Fusion concept: contracts/metric_learning.hpp.
-
-/// Elementwise sum of same-shape inputs (opr.modules.Add).
-template <class T = float>
-struct SumFusion {
-  using scalar_type = T;
-  using output_type = Var<T>;
-  struct Options {};
-  SumFusion() = default;
-  explicit SumFusion(Rng&, Options = {}) {}
-  output_type forward(Context<T>&, const std::vector<Var<T>>& xs) { return ops::sum(xs); }
-};
 
 namespace detail {
 template <class Fz, class... Bs, std::size_t... Is>

@@ -8,7 +8,7 @@
 // kernels/gemm.hpp routes single-threaded float GEMMs to its own AVX-512 SGEMM
 // where the loaded set is weaker. Choosing the set for a whole program
 // (OPENBLAS_CORETYPE=SkylakeX) is the program's business, never the library's:
-// apps/common/blas_reexec.hpp does it for our executables.
+// app/mssplace_app/platform/blas_reexec.hpp does it for our executables.
 #include <cstring>
 
 #ifdef MSSPLACE_HAS_BLAS
@@ -27,7 +27,7 @@ inline const char* blas_kernels() {
 }
 
 /// True where the kernel set OpenBLAS loaded uses AVX-512 (false without OpenBLAS).
-/// The one place that knows the names: kernels/gemm.hpp and apps/common/blas_reexec.hpp ask it.
+/// The one place that knows the names: kernels/gemm.hpp and app/mssplace_app/platform/blas_reexec.hpp ask it.
 inline bool blas_has_avx512_kernels() {
 #ifdef MSSPLACE_HAS_BLAS
   const char* c = openblas_get_corename();
