@@ -20,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "mssplace/core/shape.hpp"
 #include "mssplace/io/atomic_file.hpp"
 #include "mssplace/io/csv.hpp"
 
