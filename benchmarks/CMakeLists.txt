@@ -19,3 +19,7 @@ foreach(src IN LISTS _benches)
              --benchmark_filter=${_filter})
   endif()
 endforeach()
+# bench_mpi measures the MPI collectives when MPI was found (run it under mpirun).
+if(TARGET mssplace_mpi)
+  target_link_libraries(bench_mpi PRIVATE mssplace_mpi)
+endif()

@@ -1,5 +1,6 @@
 // One training step per MSSPlace branch (forward, batch-hard mining, triplet
-// loss, backward, Adam update) at batch sizes 16 and 128, and mining + loss
+// loss, backward, Adam update) at batch sizes 16 and 128, the multi-stage
+// step at 16..2048 with its peak resident memory, and mining + loss
 // alone, so their share of a step can be read off (target: under 2%).
 // Inputs are synthetic, at the demo world's sizes: clouds of 4096 points in
 // [-1, 1] quantised at 0.01, 4 cameras of 3 x 64 x 80 images / 1 x 64 x 80
@@ -162,14 +163,21 @@ BENCHMARK(BM_TrainStep)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime()
     ->MinTime(0.5);
-// lidar and image at batch 16 / 128 / 512, single pass (0) and chunks of 8 / 16 / 32; one case per process
-BENCHMARK(BM_ChunkedStep)
-    ->ArgsProduct({{static_cast<long>(ms::Modality::lidar), static_cast<long>(ms::Modality::image)},
-                   {16, 128, 512},
-                   {0, 8, 16, 32}})
-    ->Unit(benchmark::kMillisecond)
-    ->UseRealTime()
-    ->Iterations(1);
+// lidar and image at batch 16 / 128 / 512 / 2048, single pass (chunk 0) and in chunks; one case per process.
+// Single passes only where they fit this 24 GiB machine (docs/distributed.md, memory model: ~105 MB of tape per
+// LiDAR sample, ~14 MB per image sample): LiDAR up to 128, image up to 1024.
+void chunked_cases(benchmark::internal::Benchmark* b) {
+  const long lidar = static_cast<long>(ms::Modality::lidar), image = static_cast<long>(ms::Modality::image);
+  for (long batch : {16, 128, 512, 2048}) {
+    for (long chunk : {0, 8, 16, 32})
+      if (chunk > 0 || batch <= 128) b->Args({lidar, batch, chunk});
+    for (long chunk : {0, 8, 16, 128})
+      if (chunk > 0 || batch <= 1024) b->Args({image, batch, chunk});
+  }
+  b->Args({image, 1024, 0});
+  b->Args({image, 1024, 128});
+}
+BENCHMARK(BM_ChunkedStep)->Apply(chunked_cases)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
 BENCHMARK(BM_MiningLoss)->Arg(16)->Arg(128)->Unit(benchmark::kMicrosecond)->UseRealTime();
 
 MSSPLACE_BENCHMARK_MAIN();

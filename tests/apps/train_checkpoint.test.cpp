@@ -122,6 +122,7 @@ TEST_SUITE("apps") {
     MESSAGE(during_write << " of 10 kills left a temporary file (killed during a write); " << finished
                          << " runs finished before their kill");
     check_same_as_reference(out);
+    CHECK_FALSE(has_temporary(out));  // the resumed run removed the temporaries of the killed writers
   }
 
   TEST_CASE("train: a full disk stops the run with an error naming the file, and the previous checkpoint is intact") {

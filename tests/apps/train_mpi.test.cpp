@@ -1,8 +1,9 @@
 // `mpirun -np 2 mssplace train`: data-parallel training against one process
 // (issue 16 item 3). Two ranks with a batch of 16 (8 each, different samples
 // per rank) and one process with --chunk 8 run the same multi-stage step on the
-// same global batch, so after three steps the parameters agree to float
-// rounding and the logged losses are the same; a resume may change the number
+// same global batch, so after three steps the learnable parameters agree
+// (text: no batch norm; lidar: batch norm per chunk, running statistics
+// averaged over ranks) and the logged losses are the same; a resume may change the number
 // of ranks; a rank that fails ends every rank with an error naming it, within
 // a time limit; ranks started with different arguments stop before any step.
 // Compiled only when CMake found MPI (MSSPLACE_MPIEXEC is mpiexec's path).
@@ -27,28 +28,56 @@ std::vector<std::string> operator+(std::vector<std::string> a, const std::vector
 }
 
 // train_args without the program name (mpirun takes it first).
-std::vector<std::string> batch16(const fs::path& out, int epochs, const std::vector<std::string>& extra = {}) {
+std::vector<std::string> batch16(const fs::path& out, int epochs, const std::vector<std::string>& extra = {},
+                                 const std::string& modality = "text") {
   auto a = train_args(out, epochs, std::vector<std::string>{"--max-batches", "3"} + extra);
   *(std::find(a.begin(), a.end(), std::string("--batch-size")) + 1) = "16";
+  *(std::find(a.begin(), a.end(), std::string("-m")) + 1) = modality;
   return a;
+}
+
+// The issue's "relative difference" of the learnable parameters: max over tensors of ||a - b|| / ||b||, buffers
+// (batch-norm running statistics, which differ by the documented choice) left out; a tensor of zeros compares absolutely.
+double max_param_rel_diff(const fs::path& a, const fs::path& b) {
+  const auto sa = mssplace::io::SafeTensors::load(a.string()), sb = mssplace::io::SafeTensors::load(b.string());
+  REQUIRE(sa.tensors.size() == sb.tensors.size());
+  double worst = 0;
+  for (const auto& [k, e] : sa.tensors) {
+    (void)e;
+    if (k.find("running_") != std::string::npos) continue;
+    const auto x = sa.get<float>(k).to_vector(), y = sb.get<float>(k).to_vector();
+    REQUIRE_MESSAGE(x.size() == y.size(), k);
+    double d = 0, n = 0;
+    for (std::size_t i = 0; i < x.size(); ++i) d += (double(x[i]) - y[i]) * (double(x[i]) - y[i]), n += double(y[i]) * y[i];
+    worst = std::max(worst, std::sqrt(d / std::max(n, 1.0)));
+  }
+  return worst;
+}
+
+// 2 ranks (batch 16, 8 per rank, different samples on each) against one process with --chunk 8, three steps.
+void check_two_ranks_match_chunks(const std::string& modality, const std::string& tag) {
+  const fs::path two = scratch() / ("mpi2_" + tag), one = scratch() / ("mpi1_" + tag);
+  Exit e = run(mpirun(2) + batch16(two, 1, {}, modality), 180);
+  REQUIRE_MESSAGE(e.rc == 0, e.log);
+  e = run(batch16(one, 1, {"--chunk", "8"}, modality), 180);
+  REQUIRE_MESSAGE(e.rc == 0, e.log);
+  const double d = max_param_rel_diff(two / "last.safetensors", one / "last.safetensors");
+  MESSAGE(modality << ": max relative difference of the learnable parameters: " << d);
+  CHECK(d <= 1e-5);
+  const auto l2 = losses(two / "log.jsonl"), l1 = losses(one / "log.jsonl");
+  REQUIRE(l2.size() == 1);
+  CHECK(l2[0] == doctest::Approx(l1[0]).epsilon(1e-6));
 }
 
 }  // namespace
 
 TEST_SUITE("apps") {
-  TEST_CASE("mpirun -np 2 train: the parameters and losses of one process with --chunk 8 after three steps") {
-    const fs::path two = scratch() / "mpi2", one = scratch() / "mpi1";
-    Exit e = run(mpirun(2) + batch16(two, 1), 120);
-    REQUIRE_MESSAGE(e.rc == 0, e.log);
-    e = run(batch16(one, 1, {"--chunk", "8"}));
-    REQUIRE_MESSAGE(e.rc == 0, e.log);
-    const double d = rel_diff(all_values(two / "last.safetensors"), all_values(one / "last.safetensors"));
-    MESSAGE("relative difference of the parameters: " << d);
-    CHECK(d <= 1e-5);
-    const auto l2 = losses(two / "log.jsonl"), l1 = losses(one / "log.jsonl");
-    REQUIRE(l2.size() == 1);
-    CHECK(l2[0] == doctest::Approx(l1[0]).epsilon(1e-6));
-    CHECK_FALSE(fs::exists(two / "last.safetensors.tmp"));
+  TEST_CASE("mpirun -np 2 train: the parameters and losses of one process with --chunk 8 after three steps (text)") {
+    check_two_ranks_match_chunks("text", "text");
+  }
+
+  TEST_CASE("mpirun -np 2 train: the parameters and losses of one process with --chunk 8 after three steps (lidar, batch norm)") {
+    check_two_ranks_match_chunks("lidar", "lidar");
   }
 
   TEST_CASE("mpirun: a run saved by one process resumes on two ranks (and the reverse) with the same result") {

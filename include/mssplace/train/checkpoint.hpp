@@ -12,7 +12,11 @@
 // batches of epoch+1 are done (0 between epochs). The sampler's batches of an
 // epoch depend only on (seed, epoch, batch size), so this and the partial sums
 // of the epoch's log line are the whole sampler state.
+#include <signal.h>
+
+#include <cerrno>
 #include <cstdint>
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -95,6 +99,29 @@ RunPosition load_training_checkpoint(const std::string& prefix, Model& model, Op
   }
   load_optimizer_state(opt, s);
   return pos;
+}
+
+/// Removes the temporary files (NAME.tmp.PID.SEQ, io/atomic_file.hpp) that a
+/// killed writer left in `dir`, when process PID no longer exists: a kill in
+/// the middle of a write leaves one, never under a final name. Files of a live
+/// process (another run writing there) are kept. Returns how many were removed.
+inline int remove_stale_temporaries(const std::string& dir) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  int removed = 0;
+  for (const auto& f : fs::directory_iterator(dir, ec)) {
+    const std::string name = f.path().filename().string();
+    const auto at = name.rfind(".tmp.");
+    if (at == std::string::npos || !f.is_regular_file(ec)) continue;
+    const std::string rest = name.substr(at + 5);  // PID.SEQ
+    const auto dot = rest.find('.');
+    const std::string pid = rest.substr(0, dot), seq = dot == std::string::npos ? "" : rest.substr(dot + 1);
+    auto digits = [](const std::string& x) { return !x.empty() && x.size() < 10 && x.find_first_not_of("0123456789") == std::string::npos; };
+    if (!digits(pid) || !digits(seq)) continue;
+    if (::kill(static_cast<pid_t>(std::stol(pid)), 0) == 0 || errno != ESRCH) continue;  // alive (or not ours to ask)
+    if (fs::remove(f.path(), ec)) ++removed;
+  }
+  return removed;
 }
 
 }  // namespace mssplace

@@ -24,6 +24,7 @@
 // any chunk size up to floating-point summation order.
 #include <cmath>
 #include <functional>
+#include <type_traits>
 #include <vector>
 
 #include "mssplace/autograd/context.hpp"
@@ -59,32 +60,81 @@ std::vector<Param<T>*> buffers_of(Model& model) {
   return out;
 }
 
-/// Sums `params`' gradients (or values) over the ranks in buckets of fixed order.
+/// Sums the buffers' values over the ranks (for their mean), in buckets of fixed order.
 template <class T>
-void allreduce_params(Collective& c, const std::vector<Param<T>*>& ps, bool grads, index_t bucket) {
+void allreduce_values(Collective& c, const std::vector<Param<T>*>& ps, index_t bucket) {
   std::vector<T> buf;
-  std::vector<std::pair<Param<T>*, index_t>> pending;  // (param, numel) packed in buf
+  std::vector<Param<T>*> pending;  // packed in buf, in order
   auto flush = [&] {
     if (buf.empty()) return;
     c.allreduce_sum(buf.data(), buf.size());
-    std::size_t off = 0;
-    for (auto& [p, n] : pending) {
-      T* dst = grads ? p->grad.data() : p->value.data();
-      std::copy_n(buf.data() + off, n, dst);
-      off += static_cast<std::size_t>(n);
+    const T* src = buf.data();
+    for (Param<T>* p : pending) {
+      std::copy_n(src, p->value.numel(), p->value.data());
+      src += p->value.numel();
     }
     buf.clear();
     pending.clear();
   };
   for (Param<T>* p : ps) {
-    const Tensor<T>& t = grads ? p->grad : p->value;
-    if (!t.defined()) continue;
-    buf.insert(buf.end(), t.data(), t.data() + t.numel());
-    pending.push_back({p, t.numel()});
+    buf.insert(buf.end(), p->value.data(), p->value.data() + p->value.numel());
+    pending.push_back(p);
     if (static_cast<index_t>(buf.size()) >= bucket) flush();
   }
   flush();
 }
+
+/// The parameter gradients of a step, summed over the chunks and then over the
+/// ranks in double (for float models). Every chunk's gradient is computed from
+/// zero and added to the accumulator in chunk order, the accumulators of the
+/// ranks are summed (MPI_Allreduce, fixed buckets), and the total is rounded to
+/// T once. A sum of a few floats in double is exact unless their exponents are
+/// more than 29 apart (then off by 2^-53 of the largest), so N ranks of one chunk
+/// each and one process of the same N chunks round to the same float gradient
+/// (two terms: always), whatever order MPI adds the ranks in;
+/// accumulating chunk k straight onto chunks 0..k-1 (what the tape does) rounds
+/// differently and Adam's 1/sqrt(v) enlarges that on near-zero gradients
+/// (docs/distributed.md: equivalence).
+template <class T>
+class GradientSum {
+ public:
+  using Acc = std::conditional_t<std::is_same_v<T, float>, double, T>;
+  explicit GradientSum(std::vector<Param<T>*> ps) : ps_(std::move(ps)) {
+    std::size_t n = 0;
+    for (Param<T>* p : ps_) n += static_cast<std::size_t>(p->value.numel());
+    acc_.assign(n, Acc(0));
+  }
+  /// Adds the parameters' gradients (one chunk's backward) and zeroes them for the next chunk.
+  void add_chunk() {
+    Acc* a = acc_.data();
+    for (Param<T>* p : ps_) {
+      const index_t n = p->value.numel();
+      if (p->grad.defined()) {
+        const T* g = p->grad.data();
+        for (index_t i = 0; i < n; ++i) a[i] += static_cast<Acc>(g[i]);
+        p->grad.zero();
+      }
+      a += n;
+    }
+  }
+  /// Sums over the ranks and writes the rounded totals back as the parameters' gradients.
+  void finish(Collective& c, index_t bucket) {
+    if (c.size() > 1)
+      for (std::size_t off = 0; off < acc_.size(); off += static_cast<std::size_t>(bucket))
+        c.allreduce_sum(acc_.data() + off, std::min(acc_.size() - off, static_cast<std::size_t>(bucket)));
+    const Acc* a = acc_.data();
+    for (Param<T>* p : ps_) {
+      if (!p->grad.defined() || !(p->grad.shape() == p->value.shape())) p->grad = Tensor<T>(p->value.shape());
+      T* g = p->grad.data();
+      for (index_t i = 0, n = p->value.numel(); i < n; ++i) g[i] = static_cast<T>(a[i]);
+      a += p->value.numel();
+    }
+  }
+
+ private:
+  std::vector<Param<T>*> ps_;
+  std::vector<Acc> acc_;
+};
 
 template <class T>
 void check_same_descriptors(const Tensor<T>& stage1, index_t row0, const Tensor<T>& stage3) {
@@ -165,6 +215,9 @@ StepStats multistage_step(Model& model, const Batch& batch, const std::vector<Po
   const Tensor<T>& G = E.grad();
 
   // Stage 3: the same chunks again, with the tape, seeded by their slice of dL/dE.
+  std::vector<Param<T>*> ps;
+  for (auto& p : params) ps.push_back(p.param);
+  detail::GradientSum<T> sum(ps);
   for (const Slice& ch : chunks) {
     Context<T> ctx(Mode::train, chunk_seed(ch.begin));
     Var<T> e = forward(ctx, slice(batch, ch.begin, ch.end));
@@ -172,12 +225,11 @@ StepStats multistage_step(Model& model, const Batch& batch, const std::vector<Po
     Tensor<T> g({ch.size(), D});
     std::copy_n(G.data() + ch.begin * D, ch.size() * D, g.data());
     if (e.requires_grad()) ctx.backward(e, std::move(g));
+    sum.add_chunk();
   }
+  sum.finish(c, plan.bucket);
   if (c.size() > 1) {
-    std::vector<Param<T>*> ps;
-    for (auto& p : params) ps.push_back(p.param);
-    detail::allreduce_params(c, ps, true, plan.bucket);
-    detail::allreduce_params(c, buffers, false, plan.bucket);  // per-rank statistics, then their mean
+    detail::allreduce_values(c, buffers, plan.bucket);  // per-rank statistics, then their mean
     for (Param<T>* p : buffers) p->value.array() /= static_cast<T>(c.size());
   }
   return st;

@@ -114,7 +114,10 @@ class Trainer {
     check_ranks_agree(comm(), o_.run_hash);  // different configurations or data: every rank stops
     sync_from_root<T>();
     NeighbourIndex index(positions);
-    if (writes()) std::filesystem::create_directories(o_.out_dir);
+    if (writes()) {
+      std::filesystem::create_directories(o_.out_dir);
+      remove_stale_temporaries(o_.out_dir);  // left by a run killed mid-write
+    }
     while (pos_.epoch < o_.epochs) run_epoch(index, positions, hooks);
   }
 
