@@ -2,8 +2,8 @@
 // (issue 16 item 3). Two ranks with a batch of 16 (8 each, different samples
 // per rank) and one process with --chunk 8 run the same multi-stage step on the
 // same global batch, so after three steps the learnable parameters agree
-// (text: no batch norm; image: batch norm per chunk, running statistics
-// averaged over ranks) and the logged losses are the same; a resume may change the number
+// (text: no batch norm; lidar and image: batch norm per chunk, running
+// statistics averaged over ranks) and the logged losses are the same; a resume may change the number
 // of ranks; a rank that fails ends every rank with an error naming it, within
 // a time limit; ranks started with different arguments stop before any step.
 // Compiled only when CMake found MPI (MSSPLACE_MPIEXEC is mpiexec's path).
@@ -76,8 +76,11 @@ TEST_SUITE("apps") {
     check_two_ranks_match_chunks("text", "text");
   }
 
-  // The image branch has batch norm in every block. The LiDAR branch is not here: it measured 3.4e-3
-  // (docs/distributed.md, "Equivalence": a per-chunk gradient of the sparse path depends on what ran before it).
+  // Both with batch norm in every block (per chunk; the running statistics are left out of the comparison).
+  TEST_CASE("mpirun -np 2 train: the parameters and losses of one process with --chunk 8 after three steps (lidar, batch norm)") {
+    check_two_ranks_match_chunks("lidar", "lidar");
+  }
+
   TEST_CASE("mpirun -np 2 train: the parameters and losses of one process with --chunk 8 after three steps (image, batch norm)") {
     check_two_ranks_match_chunks("image", "image");
   }
