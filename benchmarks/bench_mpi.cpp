@@ -7,7 +7,7 @@
 //   mpirun -np 2 --bind-to none build/benchmarks/bench_mpi
 // Without mpirun (or without MPI) the collectives are the one-process copies.
 // Fixed iteration counts: every rank must run the same number of collectives.
-// smoke-filter: ^BM_Allreduce/1024$
+// smoke-filter: ^BM_Allreduce/1024/
 #include <benchmark/benchmark.h>
 
 #include "bench_main.hpp"
