@@ -103,6 +103,7 @@ if(PROJECT_IS_TOP_LEVEL)
   endif()
 endif()
 
+add_subdirectory(app)
 if(MSSPLACE_BUILD_APPS)
   add_subdirectory(apps)
 endif()

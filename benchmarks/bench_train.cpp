@@ -15,11 +15,27 @@
 #include <functional>
 #include <mssplace/data/batch_slice.hpp>
 
-#include <mssplace/train/unimodal.hpp>
+#include <mssplace/data/cameras.hpp>
+#include <mssplace/optim/adam.hpp>
+#include <mssplace/task/registry.hpp>
+#include <mssplace/train/trainer.hpp>
 
 namespace ms = mssplace;
 
 namespace {
+
+// The benchmarks' argument: a built-in task by its index in BuiltinTasks.
+enum class Modality { lidar, image, semantic, text };
+std::string modality_name(Modality m) { return ms::task_names(ms::BuiltinTasks{}, false).at(static_cast<std::size_t>(m)); }
+/// f(task) with a fresh task of modality m over the four cameras of "A".
+template <class F>
+void with_task_of(Modality m, ms::Rng& rng, F&& f) {
+  const ms::TaskSettings settings{.cameras = ms::data::camera_set("A", ms::data::DatasetKind::oxford), .voxel = 0.01};
+  ms::with_task(ms::BuiltinTasks{}, modality_name(m), [&]<class Tk>(std::type_identity<Tk>) {
+    Tk task(settings, rng);
+    f(task);
+  });
+}
 
 std::vector<ms::Position> batch_positions(int b) {
   std::vector<ms::Position> p;
@@ -27,42 +43,42 @@ std::vector<ms::Position> batch_positions(int b) {
   return p;
 }
 
-ms::data::PlaceBatch make_batch(ms::Modality m, int b) {
+ms::data::PlaceBatch make_batch(Modality m, int b) {
   ms::Rng rng(7);
   ms::data::PlaceBatch pb;
   const std::vector<std::string> cams = ms::data::camera_set("A", ms::data::DatasetKind::oxford);
   for (int i = 0; i < b; ++i) pb.idxs.push_back(i);
-  if (m == ms::Modality::lidar) {
+  if (m == Modality::lidar) {
     for (int i = 0; i < b; ++i) {
       ms::Tensor<float> c({4096, 3});
       for (ms::index_t k = 0; k < c.numel(); ++k) c[k] = static_cast<float>(rng.uniform(-1, 1));
       pb.clouds.push_back(c);
     }
-  } else if (m == ms::Modality::text) {
+  } else if (m == Modality::text) {
     for (const auto& cam : cams)
       for (int i = 0; i < b; ++i) pb.texts[cam].push_back("a red building on the left and " + std::to_string(i % 7) + " trees");
   } else {
-    const ms::index_t ch = m == ms::Modality::image ? 3 : 1;
+    const ms::index_t ch = m == Modality::image ? 3 : 1;
     for (const auto& cam : cams) {
       ms::Tensor<float> t({b, ch, 64, 80});
       for (ms::index_t k = 0; k < t.numel(); ++k) t[k] = static_cast<float>(rng.uniform(-1, 1));
-      (m == ms::Modality::image ? pb.images : pb.masks)[cam] = t;
+      (m == Modality::image ? pb.images : pb.masks)[cam] = t;
     }
   }
   return pb;
 }
 
 void BM_TrainStep(benchmark::State& state) {
-  const auto m = static_cast<ms::Modality>(state.range(0));
+  const auto m = static_cast<Modality>(state.range(0));
   const int b = static_cast<int>(state.range(1));
   ms::Rng rng(1);
-  ms::UnimodalModel model(m, ms::data::camera_set("A", ms::data::DatasetKind::oxford), 0.01, rng);
-  if (m == ms::Modality::text) {
+  with_task_of(m, rng, [&]<class Tk>(Tk& task) {
+  if constexpr (std::is_same_v<Tk, ms::TextTask>) {
     std::vector<std::string> docs;
     for (int i = 0; i < 200; ++i) docs.push_back("a red building on the left and " + std::to_string(i % 7) + " trees, word" + std::to_string(i));
-    model.tfidf().fit(docs, 128);
+    task.tfidf.fit(docs, 128);
   }
-  ms::optim::Adam<float> adam(model, {.lr = 1e-3, .weight_decay = 1e-4});
+  ms::optim::Adam<float> adam(task.model, {.lr = 1e-3, .weight_decay = 1e-4});
   const auto batch = make_batch(m, b);
   const auto masks = ms::make_masks(batch_positions(b));
   ms::BatchHardMiner miner;
@@ -70,7 +86,7 @@ void BM_TrainStep(benchmark::State& state) {
   for (auto _ : state) {
     ms::Context<float> ctx(ms::Mode::train, 1);
     adam.zero_grad();
-    auto emb = model.forward(ctx, batch);
+    auto emb = task.forward(ctx, batch);
     ms::Triplets t;
     {
       ms::NoGradGuard<float> ng(ctx);
@@ -81,7 +97,8 @@ void BM_TrainStep(benchmark::State& state) {
     adam.step();
     benchmark::DoNotOptimize(r.stats.loss);
   }
-  state.SetLabel(ms::modality_name(m));
+  });
+  state.SetLabel(modality_name(m));
 }
 
 double peak_rss_mib() {
@@ -94,25 +111,25 @@ double peak_rss_mib() {
 // (C = 0: the single-pass step above), with the process's peak resident memory.
 // Peak RSS is per process: run one case per process (--benchmark_filter).
 void BM_ChunkedStep(benchmark::State& state) {
-  const auto m = static_cast<ms::Modality>(state.range(0));
+  const auto m = static_cast<Modality>(state.range(0));
   const int b = static_cast<int>(state.range(1));
   const ms::index_t chunk = state.range(2);
   ms::Rng rng(1);
-  ms::UnimodalModel model(m, ms::data::camera_set("A", ms::data::DatasetKind::oxford), 0.01, rng);
-  ms::optim::Adam<float> adam(model, {.lr = 1e-3, .weight_decay = 1e-4});
+  with_task_of(m, rng, [&]<class Tk>(Tk& task) {
+  ms::optim::Adam<float> adam(task.model, {.lr = 1e-3, .weight_decay = 1e-4});
   const auto batch = make_batch(m, b);
   const auto pos = batch_positions(b);
   ms::BatchHardMiner miner;
   ms::TripletMarginLoss<> loss;
   std::function<ms::Var<float>(ms::Context<float>&, const ms::data::PlaceBatch&)> fwd =
-      [&](ms::Context<float>& ctx, const ms::data::PlaceBatch& pb) { return model.forward(ctx, pb); };
+      [&](ms::Context<float>& ctx, const ms::data::PlaceBatch& pb) { return task.forward(ctx, pb); };
   std::function<ms::data::PlaceBatch(const ms::data::PlaceBatch&, ms::index_t, ms::index_t)> slice = ms::data::slice_batch;
   for (auto _ : state) {
     ms::StepStats st;
     if (chunk == 0) {
       ms::Context<float> ctx(ms::Mode::train, 1);
       adam.zero_grad();
-      auto emb = model.forward(ctx, batch);
+      auto emb = task.forward(ctx, batch);
       ms::Triplets t;
       {
         ms::NoGradGuard<float> ng(ctx);
@@ -122,13 +139,14 @@ void BM_ChunkedStep(benchmark::State& state) {
       if (r.loss.requires_grad()) ctx.backward(r.loss);
       st.loss = r.stats.loss;
     } else {
-      st = ms::multistage_step<float>(model, batch, pos, fwd, slice, miner, loss, 1, {.chunk = chunk});
+      st = ms::multistage_step<float>(task.model, batch, pos, fwd, slice, miner, loss, 1, {.chunk = chunk});
     }
     adam.step();
     benchmark::DoNotOptimize(st.loss);
   }
+  });
   state.counters["peak_rss_MiB"] = peak_rss_mib();
-  state.SetLabel(ms::modality_name(m));
+  state.SetLabel(modality_name(m));
 }
 
 // Mining + loss (forward and backward) on [B, 256] descriptors.
@@ -156,15 +174,15 @@ void BM_MiningLoss(benchmark::State& state) {
 }  // namespace
 
 BENCHMARK(BM_TrainStep)
-    ->ArgsProduct({{static_cast<long>(ms::Modality::lidar), static_cast<long>(ms::Modality::image),
-                    static_cast<long>(ms::Modality::semantic), static_cast<long>(ms::Modality::text)},
+    ->ArgsProduct({{static_cast<long>(Modality::lidar), static_cast<long>(Modality::image),
+                    static_cast<long>(Modality::semantic), static_cast<long>(Modality::text)},
                    {16, 128}})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime()
     ->MinTime(0.5);
 // lidar and image at batch 16 / 128 / 512, single pass (0) and chunks of 8 / 16 / 32; one case per process
 BENCHMARK(BM_ChunkedStep)
-    ->ArgsProduct({{static_cast<long>(ms::Modality::lidar), static_cast<long>(ms::Modality::image)},
+    ->ArgsProduct({{static_cast<long>(Modality::lidar), static_cast<long>(Modality::image)},
                    {16, 128, 512},
                    {0, 8, 16, 32}})
     ->Unit(benchmark::kMillisecond)

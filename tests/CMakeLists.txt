@@ -8,7 +8,7 @@ target_link_libraries(mssplace_test_main PUBLIC mssplace doctest::doctest)
 
 # Everything a test needs to find its golden files and the shared real data.
 add_library(mssplace_test_support INTERFACE)
-target_link_libraries(mssplace_test_support INTERFACE mssplace mssplace_warnings mssplace_native doctest::doctest)
+target_link_libraries(mssplace_test_support INTERFACE mssplace mssplace_app mssplace_warnings mssplace_native doctest::doctest)
 target_include_directories(mssplace_test_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(mssplace_test_support INTERFACE
   MSSPLACE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

@@ -12,8 +12,8 @@
 #include <mssplace/data/cameras.hpp>
 #include <mssplace/io/run_config.hpp>
 #include <mssplace/synth/generate.hpp>
-#include <mssplace/train/unimodal.hpp>
 #include <mssplace/viz/plot.hpp>
+#include <mssplace_app/recipes/unimodal.hpp>
 
 #include "command.hpp"
 
@@ -34,7 +34,7 @@ struct Args {
 // whole demo in under 15 minutes on 2 cores, LiDAR assumed only ~2x faster than today.
 struct Branch {
   std::string name;
-  Modality modality;
+  std::string modality;  ///< a task name (BuiltinTasks)
   std::string cameras;
   int epochs;
   int validate_every;
@@ -99,11 +99,11 @@ void run(const Args& a) {
   auto ep = [&](int e) { return std::max(1, static_cast<int>(e * a.epoch_scale + 0.5)); };
   // Sized on a quiet 2-core machine (about 9 minutes in all): a LiDAR epoch is
   // ~17 s, an I(F) epoch ~8 s, an I(A) or S(A) epoch (four cameras) ~30 s.
-  const std::vector<Branch> branches{{"L", Modality::lidar, "F", ep(10), 2, 32},
-                                     {"I(F)", Modality::image, "F", ep(8), 2, 32},
-                                     {"I(A)", Modality::image, "A", ep(10), 2, 32},
-                                     {"S(A)", Modality::semantic, "A", ep(2), 1, 32},
-                                     {"T(A)", Modality::text, "A", ep(30), 5, 128}};
+  const std::vector<Branch> branches{{"L", "lidar", "F", ep(10), 2, 32},
+                                     {"I(F)", "image", "F", ep(8), 2, 32},
+                                     {"I(A)", "image", "A", ep(10), 2, 32},
+                                     {"S(A)", "semantic", "A", ep(2), 1, 32},
+                                     {"T(A)", "text", "A", ep(30), 5, 128}};
   std::map<std::string, Tensor<float>> desc;
   std::map<std::string, std::string> weights;
   std::map<std::string, double> train_seconds, scale;
@@ -127,7 +127,7 @@ void run(const Args& a) {
     c.max_batches_per_epoch = a.max_batches;
     const auto tb = std::chrono::steady_clock::now();
     const double cb = cpu_now();
-    std::printf("== training %s (%s, cameras %s, %d epochs)\n", b.name.c_str(), modality_name(b.modality),
+    std::printf("== training %s (%s, cameras %s, %d epochs)\n", b.name.c_str(), b.modality.c_str(),
                 b.cameras.c_str(), b.epochs);
     auto r = train_unimodal(c);
     train_seconds[b.name] = std::chrono::duration<double>(std::chrono::steady_clock::now() - tb).count();
@@ -137,12 +137,14 @@ void run(const Args& a) {
     if (r.best_val_descriptors.numel() > 0) {
       desc[b.name] = r.best_val_descriptors;
     } else {
-      Rng rng(0);
-      UnimodalModel model(b.modality, c.cameras, c.voxel, rng);
-      io::load_state_dict(model, r.best_weights);
-      if (b.modality == Modality::text) model.tfidf() = text::TfidfPca::load(c.out_dir + "/tfidf.safetensors");
       const auto test_ds = data::open_oxford(world, dataset_options(c, "test"), 0);
-      desc[b.name] = describe(model, test_ds, c.cameras);
+      desc[b.name] = with_task(BuiltinTasks{}, b.modality, [&]<class Tk>(std::type_identity<Tk>) {
+        Rng rng(0);
+        Tk task(c.task_settings(), rng);
+        io::load_state_dict(task.model, r.best_weights);
+        if constexpr (requires { task.load_extra(r.best_weights, ""); }) task.load_extra(r.best_weights, "");
+        return describe(task, test_ds);
+      });
     }
     weights[b.name] = r.best_weights;
     // The reference concatenates raw descriptors; separately trained branches

@@ -16,7 +16,7 @@
 #include <mssplace/eval/report.hpp>
 #include <mssplace/io/safetensors.hpp>
 #include <mssplace/viz/plot.hpp>
-#include <mssplace/train/unimodal.hpp>
+#include <mssplace_app/recipes/unimodal.hpp>
 #include <mssplace/data/cameras.hpp>
 #include <string>
 #include <vector>

@@ -7,9 +7,9 @@
 // train one data-parallel run (docs/distributed.md).
 #include <mssplace/core/parallel.hpp>
 #include <mssplace/data/cameras.hpp>
-#include <mssplace/train/bev.hpp>
 #include <mssplace/train/mpi_collective.hpp>
-#include <mssplace/train/unimodal.hpp>
+#include <mssplace_app/recipes/bev.hpp>
+#include <mssplace_app/recipes/unimodal.hpp>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -89,7 +89,7 @@ void train(const Args& a, const CLI::App& app, mssplace::Collective* comm) {
                  ": training on raw KITTI scans is not available yet (use kitti-bev, oxford or nclt)");
   if (a.threads > 0) set_num_threads(a.threads);
   UnimodalConfig c;
-  c.modality = parse_modality(a.modality);
+  c.modality = a.modality;
   c.root = a.data;
   c.cameras = parse_cameras(a.cameras, a.dataset == "nclt" ? data::DatasetKind::nclt : data::DatasetKind::oxford);
   c.val_subset = a.val;
@@ -108,9 +108,9 @@ void train(const Args& a, const CLI::App& app, mssplace::Collective* comm) {
   c.progress = !a.quiet;
   c.resume = a.resume;
   c.dataset = a.dataset;
-  // LiDAR: ~105 MB of tape per sample, so chunks of 16 keep a step near 2 GB at any batch;
-  // images ~15 MB per sample (chunks of 128); text needs none.
-  c.chunk = a.chunk >= 0 ? a.chunk : c.modality == Modality::lidar ? 16 : c.modality == Modality::text ? 0 : 128;
+  // the task's default: memory per sample (lidar 16, image/semantic 128, text 0; docs/distributed.md)
+  c.chunk = a.chunk >= 0 ? a.chunk
+                         : with_task(BuiltinTasks{}, a.modality, []<class Tk>(std::type_identity<Tk>) { return Tk::default_chunk; });
   c.checkpoint_every = a.checkpoint_every;
   c.collective = comm;
   c.progress = c.progress && (!comm || comm->rank() == 0);
@@ -152,8 +152,11 @@ mssplace::cli::Register reg{{"train", "Train one branch (lidar, image, semantic,
                              [](CLI::App& app) {
                                auto a = std::make_shared<Args>();
                                app.add_option("--data,-d", a->data, "dataset root (train.csv, test.csv, tracks)")->required();
-                               app.add_option("--modality,-m", a->modality, "lidar | image | semantic | text | bev (kitti-bev)")
-                                   ->check(CLI::IsMember({"lidar", "cloud", "image", "semantic", "text", "bev"}));
+                               std::vector<std::string> modalities = task_names(BuiltinTasks{});
+                               modalities.push_back("bev");
+                               std::string help;
+                               for (const auto& n : task_names(BuiltinTasks{}, false)) help += n + " | ";
+                               app.add_option("--modality,-m", a->modality, help + "bev (kitti-bev)")->check(CLI::IsMember(modalities));
                                app.add_option("--cameras", a->cameras, "camera set F, F+B, L+R, A or a comma list of names")
                                    ->capture_default_str();
                                app.add_option("--epochs", a->epochs, "epochs")->capture_default_str();

@@ -18,8 +18,9 @@
 #include <mssplace/data/kitti_bev.hpp>
 #include <mssplace/io/run_config.hpp>
 #include <mssplace/io/state_dict.hpp>
-#include <mssplace/train/bev.hpp>
-#include <mssplace/train/unimodal.hpp>
+#include <mssplace/task/bev.hpp>
+#include <mssplace/task/registry.hpp>
+#include <mssplace_app/recipes/unimodal.hpp>
 
 namespace mssplace::cli {
 
@@ -170,37 +171,19 @@ inline std::vector<data::Image8> bev_images(const SourceArgs& a, const io::RunCo
   return data::open_kitti_bev(a.data, a.sequence, {.width = w, .height = h}).load_all();
 }
 
-/// Descriptors [N, D] of the source, one row per frame / file / CSV row, in order.
-inline Tensor<float> describe_source(const SourceArgs& a) {
-  check_dataset(a.dataset);
-  MSSPLACE_CHECK(a.images.empty() || a.clouds.empty(), ValueError, "give --images or --clouds, not both");
-  MSSPLACE_CHECK(!a.images.empty() || !a.clouds.empty() || !a.data.empty(), ValueError,
-                 "nothing to describe: give --data (with --dataset), --images DIR or --clouds DIR");
-  LoadedWeights w = load_weights(a);
+/// describe_source for the weights of task Tk: a dataset split, or raw files one by one.
+template <class Tk>
+Tensor<float> describe_task(const SourceArgs& a, const LoadedWeights& w) {
   const io::RunConfig& rc = w.config;
-  if (rc.modality == "bev") {
-    const BevInputOptions in = bev_input_options(rc);
-    const auto images = bev_images(a, rc);
-    return with_bev_model(bev_head(rc), 0, [&](auto& model) {
-      io::load_state_dict(model, w.st);
-      return describe_bev(model, images, in);
-    });
-  }
-  const std::vector<std::string> uni{"lidar", "cloud", "image", "semantic", "text"};
-  MSSPLACE_CHECK(std::find(uni.begin(), uni.end(), rc.modality) != uni.end(), ValueError, a.weights, ": modality '",
-                 rc.modality, "' cannot be described here (bev, lidar, image, semantic or text branch weights)");
-  const Modality m = parse_modality(rc.modality);
   const auto kind = a.dataset == "nclt" ? data::DatasetKind::nclt : data::DatasetKind::oxford;
   const auto cams_given = a.cameras.empty() ? std::nullopt : std::optional(camera_list(a.cameras, kind));
   const auto cams_rec = rc.cameras.empty() ? std::nullopt : std::optional(rc.cameras);
   const auto cams = rc.reconcile<std::vector<std::string>>("--cameras", cams_given, cams_rec, "cameras", camera_list("", kind));
   const double voxel = rc.reconcile<double>("--voxel", a.voxel, rc.voxel, "voxel", 0.01);
   Rng rng(0);
-  UnimodalModel model(m, cams, voxel, rng);
-  io::load_state_dict(model, w.st);
-  if (m == Modality::text)
-    model.tfidf() = text::TfidfPca::load(
-        a.tfidf.empty() ? (std::filesystem::path(a.weights).parent_path() / "tfidf.safetensors").string() : a.tfidf);
+  Tk task(TaskSettings{.cameras = cams, .voxel = voxel}, rng);
+  io::load_state_dict(task.model, w.st);
+  if constexpr (requires { task.load_extra(a.weights, a.tfidf); }) task.load_extra(a.weights, a.tfidf);
   // Raw files or a KITTI sequence: the clouds / images one by one, in order.
   std::vector<std::string> files;
   data::CloudFormat fmt = data::CloudFormat::f32_xyzr;
@@ -212,44 +195,62 @@ inline Tensor<float> describe_source(const SourceArgs& a) {
     fmt = scans.format;
   }
   if (!files.empty()) {
-    MSSPLACE_CHECK(m == Modality::lidar ? a.images.empty() : a.clouds.empty() && a.dataset != "kitti", ValueError,
+    MSSPLACE_CHECK(Tk::files == FileKind::clouds ? a.images.empty() : a.clouds.empty() && a.dataset != "kitti", ValueError,
                    a.weights, ": ", rc.modality, " weights cannot describe ",
                    a.clouds.empty() && a.dataset != "kitti" ? "images" : "point clouds");
-    MSSPLACE_CHECK(m != Modality::text, ValueError, "text weights describe a dataset's descriptions (use --data)");
-    return eval::compute_descriptors(static_cast<index_t>(files.size()), [&](index_t b, index_t e) {
-      std::vector<data::PlaceSample> samples;
-      for (index_t i = b; i < e; ++i) {
-        data::PlaceSample s;
-        s.index = i;
-        const std::string& f = files[static_cast<std::size_t>(i)];
-        if (m == Modality::lidar) {
-          Tensor<float> c = data::read_cloud(f, fmt);
-          if (data::cloud_fields(fmt) == 4) {  // drop reflectance
-            Tensor<float> xyz({c.dim(0), 3});
-            for (index_t k = 0; k < c.dim(0); ++k)
-              for (int j = 0; j < 3; ++j) xyz.at(k, j) = c.at(k, j);
-            c = xyz;
-          }
-          s.cloud = c;
-        } else if (m == Modality::image) {
-          s.images[cams[0]] = data::image_to_tensor(data::read_image(f, {.channels = 3}));
-        } else {
-          s.masks[cams[0]] = data::mask_to_tensor(data::read_image(f, {.channels = 1}));
+    if constexpr (Tk::files == FileKind::none) {
+      fail<ValueError>(Tk::name, " weights describe a dataset's descriptions (use --data)");
+    } else {
+      return eval::compute_descriptors(static_cast<index_t>(files.size()), [&](index_t b, index_t e) {
+        std::vector<data::PlaceSample> samples;
+        for (index_t i = b; i < e; ++i) {
+          data::PlaceSample s = task.read_file(files[static_cast<std::size_t>(i)], fmt);
+          s.index = i;
+          samples.push_back(std::move(s));
         }
-        samples.push_back(std::move(s));
-      }
-      const auto pb = data::collate(samples);
-      Context<float> ctx(Mode::eval);
-      NoGradGuard<float> ng(ctx);
-      return model.forward(ctx, pb).value().clone();
-    });
+        const auto pb = data::collate(samples);
+        Context<float> ctx(Mode::eval);
+        NoGradGuard<float> ng(ctx);
+        return task.forward(ctx, pb).value().clone();
+      });
+    }
   }
   UnimodalConfig c;
-  c.modality = m;
+  c.modality = std::string(Tk::name);
   c.root = a.data;
   c.dataset = a.dataset;
   c.cameras = cams;
-  return describe(model, open_dataset(c, a.split), cams);
+  return describe(task, open_dataset<TaskList<Tk>>(c, a.split));
+}
+
+/// The descriptors of the source with the weights of a task in `Tasks` (the one rc.modality names).
+template <class... Ts>
+Tensor<float> describe_with_task(const SourceArgs& a, const LoadedWeights& w, TaskList<Ts...> tasks) {
+  const io::RunConfig& rc = w.config;
+  const std::vector<std::string> uni = task_names(tasks);
+  std::string names = "bev";
+  for (const auto& n : task_names(tasks, false)) names += ", " + n;
+  MSSPLACE_CHECK(std::find(uni.begin(), uni.end(), rc.modality) != uni.end(), ValueError, a.weights, ": modality '",
+                 rc.modality, "' cannot be described here (", names, " branch weights)");
+  return with_task(tasks, rc.modality, [&]<class Tk>(std::type_identity<Tk>) { return describe_task<Tk>(a, w); });
+}
+
+/// Descriptors [N, D] of the source, one row per frame / file / CSV row, in order.
+inline Tensor<float> describe_source(const SourceArgs& a) {
+  check_dataset(a.dataset);
+  MSSPLACE_CHECK(a.images.empty() || a.clouds.empty(), ValueError, "give --images or --clouds, not both");
+  MSSPLACE_CHECK(!a.images.empty() || !a.clouds.empty() || !a.data.empty(), ValueError,
+                 "nothing to describe: give --data (with --dataset), --images DIR or --clouds DIR");
+  LoadedWeights w = load_weights(a);
+  const io::RunConfig& rc = w.config;
+  if (rc.modality == "bev") {
+    const auto images = bev_images(a, rc);
+    return with_bev_task(bev_head(rc), bev_input_options(rc), 0, [&](auto& task) {
+      io::load_state_dict(task.model, w.st);
+      return task.describe(images);
+    });
+  }
+  return describe_with_task(a, w, BuiltinTasks{});
 }
 
 }  // namespace mssplace::cli

@@ -17,4 +17,5 @@
 #include "mssplace/viz.hpp"
 #include "mssplace/synth.hpp"
 #include "mssplace/train.hpp"
+#include "mssplace/task.hpp"
 #include "mssplace/util.hpp"

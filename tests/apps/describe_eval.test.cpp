@@ -15,7 +15,7 @@
 #include <mssplace/io/state_dict.hpp>
 #include <mssplace/models/raw_pixels.hpp>
 #include <mssplace/data/bev_raster.hpp>
-#include <mssplace/train/bev.hpp>
+#include <mssplace_app/recipes/bev.hpp>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>

@@ -9,7 +9,7 @@
 #include <mssplace/data/kitti_bev.hpp>
 #include <mssplace/io/safetensors.hpp>
 #include <mssplace/io/state_dict.hpp>
-#include <mssplace/train/bev.hpp>
+#include <mssplace_app/recipes/bev.hpp>
 
 #include "support/testing.hpp"
 #include "train_support.hpp"

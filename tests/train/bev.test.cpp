@@ -5,7 +5,7 @@
 
 #include <filesystem>
 #include <mssplace/io/state_dict.hpp>
-#include <mssplace/train/bev.hpp>
+#include <mssplace_app/recipes/bev.hpp>
 #include <unistd.h>
 
 #include "support/testing.hpp"

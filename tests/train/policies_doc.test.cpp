@@ -1,15 +1,20 @@
 // The minimal custom policies shown in docs/policies.md, compiled and trained
-// together: one type per slot (miner, loss, batch size, optimiser), each a few
+// together: one type per slot (miner, loss, batch size, optimiser; then distance,
+// masks, sampler and schedule as well), each a few
 // lines, plugged into the Trainer on a toy place-recognition task (16
 // features: 8 encode the place, 8 are per-visit nuisance). Keep the snippets in
 // the doc and the code here identical.
 #include <doctest/doctest.h>
+
+#include <cmath>
+#include <numbers>
 
 #include <mssplace/eval/recall.hpp>
 #include <mssplace/layers/mlp.hpp>
 #include <mssplace/ops/activation.hpp>
 #include <mssplace/ops/elementwise.hpp>
 #include <mssplace/optim/param_list.hpp>
+#include <mssplace/train/policies.hpp>
 #include <mssplace/train/trainer.hpp>
 
 namespace ms = mssplace;
@@ -87,6 +92,64 @@ struct PlainSGD {
 static_assert(ms::Optimizer<PlainSGD>);
 // [/doc]
 
+// [doc:distance] L1 distances between descriptors (what the miner ranks by).
+struct ManhattanDistance {
+  template <class T>
+  ms::Tensor<T> matrix(const ms::Tensor<T>& x) const {
+    ms::Tensor<T> d({x.dim(0), x.dim(0)});
+    for (ms::index_t i = 0; i < x.dim(0); ++i)
+      for (ms::index_t j = 0; j < x.dim(0); ++j) {
+        T s = 0;
+        for (ms::index_t k = 0; k < x.dim(1); ++k) s += std::abs(x.at(i, k) - x.at(j, k));
+        d.at(i, j) = s;
+      }
+    return d;
+  }
+};
+static_assert(ms::Distance<ManhattanDistance>);
+// [/doc]
+
+// [doc:masks] tighter radii than the reference: positives within 8 m, negatives beyond 30 m.
+struct TightMasks {
+  ms::BatchMasks operator()(const std::vector<ms::Position>& p) const {
+    return ms::make_masks(p, {.positive_distance = 8.0, .negative_distance = 30.0});
+  }
+};
+static_assert(ms::PlaceMasks<TightMasks>);
+// [/doc]
+
+// [doc:sampler] random anchors, each with one random positive, batch after batch.
+struct RandomPairSampler {
+  ms::SampledEpoch epoch(const ms::NeighbourIndex& index, const ms::SamplerRequest& r) const {
+    ms::Rng rng(r.seed);
+    ms::SampledEpoch e;
+    const auto n = static_cast<ms::index_t>(index.size());
+    const ms::index_t batches = r.max_batches > 0 ? r.max_batches : n / r.batch_size;
+    for (ms::index_t b = 0; b < batches; ++b) {
+      std::vector<ms::index_t> batch;
+      while (static_cast<ms::index_t>(batch.size()) < r.batch_size) {
+        const auto a = static_cast<ms::index_t>(rng.below(static_cast<std::uint64_t>(n)));
+        const auto& pos = index.positives(a);
+        if (pos.empty()) continue;
+        batch.push_back(a);
+        batch.push_back(pos[rng.below(pos.size())]);
+      }
+      e.batches.push_back(std::move(batch));
+    }
+    return e;
+  }
+};
+static_assert(ms::Sampler<RandomPairSampler>);
+// [/doc]
+
+// [doc:schedule] cosine decay from the initial rate over `epochs` epochs.
+struct CosineSchedule {
+  int epochs = 20;
+  double lr(int e, double base_lr) const { return base_lr * 0.5 * (1 + std::cos(std::numbers::pi * (e - 1) / epochs)); }
+};
+static_assert(ms::Schedule<CosineSchedule>);
+// [/doc]
+
 constexpr int kF = 16;
 struct Toy {
   std::vector<ms::Position> pos;
@@ -142,6 +205,40 @@ TEST_SUITE("train") {
     CHECK(after > 2 * before);
     CHECK(h.back().lr == doctest::Approx(0.3 * 0.1));
   }
+
+  TEST_CASE("docs/policies.md: all eight custom policies (distance, masks, sampler, schedule too) train a model") {
+    const Toy train = make_toy(3, 2), test = make_toy(2, 3);
+    ms::Rng init(3);
+    ms::MLP<kF, 32, 8> model(init);
+    PlainSGD sgd(model, 0.3);
+    ms::Trainer trainer(model, sgd, DoublingBatchSize{}, RandomNegativeMiner{}, PlainTripletLoss{},
+                        ms::TrainerOptions{.epochs = 20, .progress = false}, ManhattanDistance{}, TightMasks{},
+                        RandomPairSampler{}, CosineSchedule{20});
+    struct ToyTask {  // a TrainingTask with member functions instead of TrainingHooks' std::functions
+      const Toy& train;
+      const Toy& test;
+      ms::MLP<kF, 32, 8>& model;
+      ms::Tensor<float> load(const std::vector<ms::index_t>& rows, ms::Rng&) const {
+        ms::Tensor<float> b({static_cast<ms::index_t>(rows.size()), kF});
+        for (std::size_t i = 0; i < rows.size(); ++i) std::copy_n(train.x.data() + rows[i] * kF, kF, b.data() + i * kF);
+        return b;
+      }
+      ms::Var<float> forward(ms::Context<float>& ctx, const ms::Tensor<float>& b) { return model.forward(ctx, ctx.input(b)); }
+      double validate() {
+        ms::Context<float> ctx(ms::Mode::eval);
+        ms::NoGradGuard<float> ng(ctx);
+        return ms::eval::evaluate(test.places, model.forward(ctx, ctx.input(test.x)).value().clone()).ar_at(1);
+      }
+    } task{train, test, model};
+    trainer.fit(train.pos, task);
+    const auto& h = trainer.history();
+    REQUIRE(h.size() == 20);
+    MESSAGE("eight custom policies: test AR@1 " << h.back().val_ar_at_1 << " (chance 1/60), final batch " << h.back().batch_size);
+    CHECK(h.back().val_ar_at_1 > 0.2);
+    CHECK(h.front().lr == doctest::Approx(0.3));
+    CHECK(h.back().lr == doctest::Approx(0.3 * 0.5 * (1 + std::cos(std::numbers::pi * 19 / 20))));
+    CHECK(h.front().batches == 60 * 3 / 8);  // RandomPairSampler: n / batch size batches
+  }
 }
 
 #include <fstream>
@@ -169,6 +266,6 @@ TEST_SUITE("train") {
                                                                    << "': copy it from this file");
       ++blocks;
     }
-    CHECK(blocks == 4);
+    CHECK(blocks == 8);
   }
 }

@@ -49,14 +49,22 @@ struct RunConfig {
   std::string source = "<memory>";      ///< file it was read from (for messages)
 
   /// Modalities and model names a configuration may name.
-  static const std::vector<std::string>& known_modalities() {
-    static const std::vector<std::string> v{"lidar", "image", "semantic", "text", "bev", "late-fusion",
-                                            "cloud", "text-clip-base", "text-clip-large", "text-tfidf",
-                                            "mssplace-li", "mssplace-lis", "mssplace-lit", "mssplace-list"};
-    return v;
+  static const std::vector<std::string>& known_modalities() { return modalities(); }
+  /// Makes `name` a modality configurations may name (a task registered outside the library, e.g.
+  /// examples/custom_modality.cpp); the recipes call it for the tasks they train.
+  static void register_modality(const std::string& name) {
+    auto& v = modalities();
+    if (std::find(v.begin(), v.end(), name) == v.end()) v.push_back(name);
   }
   static const std::vector<std::string>& known_datasets() {
     static const std::vector<std::string> v{"oxford", "nclt", "kitti", "kitti-bev"};
+    return v;
+  }
+
+  static std::vector<std::string>& modalities() {
+    static std::vector<std::string> v{"lidar", "image", "semantic", "text", "bev", "late-fusion",
+                                      "cloud", "text-clip-base", "text-clip-large", "text-tfidf",
+                                      "mssplace-li", "mssplace-lis", "mssplace-lit", "mssplace-list"};
     return v;
   }
 

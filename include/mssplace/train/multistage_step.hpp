@@ -23,7 +23,6 @@
 // chunk is the whole batch; without BN (or in eval-mode BN) they are equal for
 // any chunk size up to floating-point summation order.
 #include <cmath>
-#include <functional>
 #include <vector>
 
 #include "mssplace/autograd/context.hpp"
@@ -32,6 +31,7 @@
 #include "mssplace/mining/masks.hpp"
 #include "mssplace/optim/param_list.hpp"
 #include "mssplace/train/collective.hpp"
+#include "mssplace/train/policies.hpp"
 
 namespace mssplace {
 
@@ -105,16 +105,18 @@ void check_same_descriptors(const Tensor<T>& stage1, index_t row0, const Tensor<
 /// One multi-stage step over the global batch described by `positions` (B rows;
 /// `batch` holds them all). forward(ctx, batch) -> [n, D]; slice(batch, b, e) -> rows [b, e).
 /// Gradients are left in the parameters (zeroed first), summed over ranks; the caller steps the optimiser.
-template <class T, class Model, class Batch, class MinerT, class Loss>
-StepStats multistage_step(Model& model, const Batch& batch, const std::vector<Position>& positions,
-                          const std::function<Var<T>(Context<T>&, const Batch&)>& forward,
-                          const std::function<Batch(const Batch&, index_t, index_t)>& slice, MinerT& miner,
-                          const Loss& loss, std::uint64_t step_seed, const StepPlan& plan) {
+/// `dist` gives the miner its distances and `masks` the positive / negative pairs (the Trainer's policies).
+template <class T, class Model, class Batch, class ForwardFn, class SliceFn, class MinerT, class Loss,
+          class Dist = EuclideanDistance, class Masks = RadiusMasks>
+StepStats multistage_step(Model& model, const Batch& batch, const std::vector<Position>& positions, ForwardFn&& forward,
+                          SliceFn&& slice, MinerT& miner, const Loss& loss, std::uint64_t step_seed, const StepPlan& plan,
+                          const Dist& dist = {}, const Masks& masks = {}) {
   Collective& c = plan.comm ? *plan.comm : local_collective();
   const index_t B = static_cast<index_t>(positions.size());
   MSSPLACE_CHECK(B >= c.size(), ValueError, "multi-stage step: a batch of ", B, " cannot be split over ", c.size(), " ranks");
-  MSSPLACE_CHECK(static_cast<bool>(slice), ValueError,
-                 "multi-stage step: the training hooks have no `slice` (needed for --chunk and for several ranks)");
+  if constexpr (requires { static_cast<bool>(slice); })
+    MSSPLACE_CHECK(static_cast<bool>(slice), ValueError,
+                   "multi-stage step: the training hooks have no `slice` (needed for --chunk and for several ranks)");
   std::vector<index_t> counts;
   for (int r = 0; r < c.size(); ++r) counts.push_back(rank_slice(B, c.size(), r).size());
   const Slice mine = rank_slice(B, c.size(), c.rank());
@@ -155,7 +157,7 @@ StepStats multistage_step(Model& model, const Batch& batch, const std::vector<Po
   Triplets t;
   {
     NoGradGuard<T> ng(lctx);
-    t = miner.mine(EuclideanDistance{}.matrix(all), make_masks(positions));
+    t = miner.mine(dist.matrix(all), masks(positions));
   }
   auto res = loss(E, t);
   StepStats st{res.stats.loss, res.stats.non_zero_rate, res.stats.mean_pos_dist, res.stats.mean_neg_dist,

@@ -18,6 +18,12 @@
 // run has several ranks (`collective`), the step is the multi-stage step
 // (train/multistage_step.hpp); otherwise the whole batch goes on one tape.
 // Only rank 0 writes logs and checkpoints and shows progress.
+//
+// Policies: every slot is a template parameter with the reference's default
+// (docs/policies.md): optimiser, batch size, miner, loss, distance, masks,
+// sampler, schedule and the scalar type (the optimiser's, float by default).
+// The task (what fit() trains on) is any TrainingTask: TrainingHooks (a struct
+// of std::function) or a type with load / forward / validate / slice members.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -39,14 +45,15 @@
 #include "mssplace/train/collective.hpp"
 #include "mssplace/train/multistage_step.hpp"
 #include "mssplace/train/optimizer_concept.hpp"
+#include "mssplace/train/policies.hpp"
 #include "mssplace/util/progress.hpp"
 
 namespace mssplace {
 
 struct TrainerOptions {
   int epochs = 80;
-  std::vector<int> milestones{40, 60};  ///< MultiStepLR: lr *= gamma after these epochs
-  double gamma = 0.1;
+  std::vector<int> milestones{40, 60};  ///< the default schedule (MultiStepSchedule): lr *= gamma after these epochs
+  double gamma = 0.1;                   ///< (a schedule given to the Trainer replaces both)
   std::uint64_t seed = 3121999;
   std::string out_dir;                  ///< where log.jsonl, best/last checkpoints go ("" = nowhere)
   bool progress = true;
@@ -88,12 +95,37 @@ struct TrainingHooks {
   std::function<Batch(const Batch& batch, index_t begin, index_t end)> slice;
 };
 
-template <class Model, Optimizer Opt, BatchSizePolicy BS = DynamicBatchSize, Miner MinerT = BatchHardMiner,
-          TripletLoss Loss = TripletMarginLoss<>>
+template <class Model, class Opt, class BS = DynamicBatchSize, class MinerT = BatchHardMiner,
+          class Loss = TripletMarginLoss<>, class Dist = EuclideanDistance, class Masks = RadiusMasks,
+          class SamplerT = PairSampler, class Sched = MultiStepSchedule, class T = optimizer_scalar_t<Opt>>
 class Trainer {
+  // One check per slot, each naming what the type lacks (docs/policies.md shows a minimal one of each).
+  static_assert(TrainableModel<Model>, "Trainer: the model needs `template <class V> void visit_parameters(V& v)` "
+                                       "calling v(name, Param<T>&) for each parameter");
+  static_assert(Optimizer<Opt>, "Trainer: the optimiser needs step(), zero_grad(), set_lr(double) and `double lr() const`");
+  static_assert(BatchSizePolicy<BS>, "Trainer: the batch-size policy needs `index_t initial() const` and "
+                                     "`index_t next(index_t current, double mean_non_zero_rate) const`");
+  static_assert(Miner<MinerT>, "Trainer: the miner needs `Triplets mine(const Tensor<float>& distances, const BatchMasks&)`");
+  static_assert(TripletLoss<Loss>, "Trainer: the loss needs `LossResult<float> operator()(const Var<float>& descriptors, "
+                                   "const Triplets&) const`");
+  static_assert(Distance<Dist, T>, "Trainer: the distance needs `Tensor<T> matrix(const Tensor<T>& descriptors) const` "
+                                   "(the detached [B, B] matrix the miner reads)");
+  static_assert(PlaceMasks<Masks>, "Trainer: the masks policy needs `BatchMasks operator()(const std::vector<Position>&) const`");
+  static_assert(Sampler<SamplerT>, "Trainer: the sampler needs `SampledEpoch epoch(const NeighbourIndex&, const SamplerRequest&) const`");
+  static_assert(Schedule<Sched>, "Trainer: the schedule needs `double lr(int epoch, double base_lr) const`");
+  static_assert(std::is_floating_point_v<T>, "Trainer: the scalar type must be float or double");
+
  public:
+  using scalar_type = T;
+
+  /// The default distance, masks and sampler; the schedule from o.milestones and o.gamma when it is a MultiStepSchedule.
   Trainer(Model& model, Opt& opt, BS bs = {}, MinerT miner = {}, Loss loss = {}, TrainerOptions o = {})
-      : model_(model), opt_(opt), bs_policy_(bs), miner_(miner), loss_(loss), o_(o) {
+      : Trainer(model, opt, bs, miner, loss, o, Dist{}, Masks{}, SamplerT{}, default_schedule(o)) {}
+  /// Every policy given.
+  Trainer(Model& model, Opt& opt, BS bs, MinerT miner, Loss loss, TrainerOptions o, Dist dist, Masks masks,
+          SamplerT sampler, Sched schedule)
+      : model_(model), opt_(opt), bs_policy_(bs), miner_(miner), loss_(loss), dist_(dist), masks_(masks),
+        sampler_(sampler), schedule_(schedule), o_(o) {
     pos_.base_lr = opt.lr();
     pos_.batch_size = bs_policy_.initial();
   }
@@ -109,24 +141,30 @@ class Trainer {
   bool writes() const { return !o_.out_dir.empty() && comm().rank() == 0; }
 
   /// Trains epochs epoch()+1 .. options().epochs over the places at `positions`.
-  template <class Batch, class T>
-  void fit(const std::vector<Position>& positions, const TrainingHooks<Batch, T>& hooks) {
+  template <class Task>
+  void fit(const std::vector<Position>& positions, Task& task) {
+    check_task<Task>();
     check_ranks_agree(comm(), o_.run_hash);  // different configurations or data: every rank stops
-    sync_from_root<T>();
+    sync_from_root();
     NeighbourIndex index(positions);
     if (writes()) std::filesystem::create_directories(o_.out_dir);
-    while (pos_.epoch < o_.epochs) run_epoch(index, positions, hooks);
+    while (pos_.epoch < o_.epochs) run_epoch(index, positions, task);
+  }
+  template <class Task>
+  void fit(const std::vector<Position>& positions, const Task& task) {
+    Task copy = task;  // TrainingHooks: copies of the std::functions, which share what they capture
+    fit(positions, copy);
   }
 
   /// Runs one epoch (from the saved step when resuming mid-epoch) and returns its log line.
-  template <class Batch, class T>
-  EpochLog run_epoch(const NeighbourIndex& index, const std::vector<Position>& positions,
-                     const TrainingHooks<Batch, T>& hooks) {
+  template <class Task>
+  EpochLog run_epoch(const NeighbourIndex& index, const std::vector<Position>& positions, Task& task) {
+    check_task<Task>();
     const int e = pos_.epoch + 1;
     opt_.set_lr(lr_for_epoch(e));
-    BatchSampler sampler(index, {.batch_size = pos_.batch_size, .max_batches = o_.max_batches_per_epoch,
-                                 .seed = mix_seed(o_.seed, static_cast<std::uint64_t>(e))});
-    const auto batches = sampler.epoch();
+    const SampledEpoch sampled = sampler_.epoch(index, {.batch_size = pos_.batch_size, .max_batches = o_.max_batches_per_epoch,
+                                                        .seed = mix_seed(o_.seed, static_cast<std::uint64_t>(e))});
+    const auto& batches = sampled.batches;
     MSSPLACE_CHECK(!batches.empty(), ValueError, "Trainer: epoch ", e, " has no batch (", positions.size(),
                    " places, batch size ", pos_.batch_size, "): too few places with a positive within 10 m");
     MSSPLACE_CHECK(pos_.step < static_cast<index_t>(batches.size()), ValueError, "Trainer: the checkpoint is at batch ",
@@ -134,7 +172,7 @@ class Trainer {
     EpochLog log;
     log.epoch = e;
     log.batch_size = pos_.batch_size;
-    log.skipped_batches = sampler.skipped_batches();
+    log.skipped_batches = sampled.skipped_batches;
     log.lr = opt_.lr();
     std::optional<Progress> bar;
     if (o_.progress && comm().rank() == 0)
@@ -142,7 +180,7 @@ class Trainer {
     const auto t0 = std::chrono::steady_clock::now();
     const double seconds_before = pos_.seconds, comm_before = comm().seconds();
     for (std::size_t b = static_cast<std::size_t>(pos_.step); b < batches.size(); ++b) {
-      const StepStats s = step(batches[b], positions, hooks, e, b, batches.size());
+      const StepStats s = step(batches[b], positions, task, e, b, batches.size());
       pos_.sum_loss += s.loss;
       pos_.sum_rate += s.non_zero_rate;
       pos_.sum_pos += s.mean_pos_dist;
@@ -167,8 +205,10 @@ class Trainer {
     log.non_zero_rate = pos_.sum_rate / nb;
     log.mean_pos_dist = pos_.sum_pos / nb;
     log.mean_neg_dist = pos_.sum_neg / nb;
-    const bool validate_now = hooks.validate && (e % std::max(1, o_.validate_every) == 0 || e == o_.epochs);
-    if (validate_now) log.val_ar_at_1 = hooks.validate();
+    const bool validates = detail::task_validates(task);
+    const bool validate_now = validates && (e % std::max(1, o_.validate_every) == 0 || e == o_.epochs);
+    if constexpr (requires { task.validate(); })
+      if (validate_now) log.val_ar_at_1 = task.validate();
     log.seconds = seconds_before + std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     log.comm_seconds = comm().seconds() - comm_before;
     const bool improved = validate_now && log.val_ar_at_1 > pos_.best_val;
@@ -178,19 +218,14 @@ class Trainer {
     history_.push_back(log);
     if (writes()) {
       // best before last: a kill in between redoes the epoch and writes the same best again
-      if (improved || !hooks.validate || (e == o_.epochs && best_before < 0)) save_weights(o_.out_dir + "/best.safetensors");
+      if (improved || !validates || (e == o_.epochs && best_before < 0)) save_weights(o_.out_dir + "/best.safetensors");
       append_log(log);  // before the checkpoint: a kill in between leaves a line that resume drops and rewrites
       save_checkpoint(o_.out_dir + "/last");
     }
     return log;
   }
 
-  double lr_for_epoch(int e) const {
-    double lr = pos_.base_lr;
-    for (int m : o_.milestones)
-      if (e > m) lr *= o_.gamma;
-    return lr;
-  }
+  double lr_for_epoch(int e) const { return schedule_.lr(e, pos_.base_lr); }
 
   void save_weights(const std::string& path) const {
     io::SafeTensors st = io::state_dict(model_);
@@ -220,20 +255,42 @@ class Trainer {
   }
 
  private:
-  template <class Batch, class T>
-  StepStats step(const std::vector<index_t>& rows, const std::vector<Position>& positions,
-                 const TrainingHooks<Batch, T>& hooks, int e, std::size_t b, std::size_t nb) {
+  static Sched default_schedule(const TrainerOptions& o) {
+    if constexpr (std::is_same_v<Sched, MultiStepSchedule>) return MultiStepSchedule{o.milestones, o.gamma};
+    else return Sched{};
+  }
+
+  template <class Task>
+  static constexpr void check_task() {
+    static_assert(HasLoad<Task>, "Trainer::fit: the task needs `Batch load(const std::vector<index_t>& rows, Rng& rng)` "
+                                 "(the rows' batch, augmentations drawn from rng)");
+    static_assert(HasBatchForward<Task, T>, "Trainer::fit: the task needs `Var<T> forward(Context<T>& ctx, const Batch& batch)` "
+                                            "(descriptors [B, D] of the batch load() returned, T the trainer's scalar)");
+  }
+
+  template <class Task>
+  StepStats step(const std::vector<index_t>& rows, const std::vector<Position>& positions, Task& task, int e,
+                 std::size_t b, std::size_t nb) {
+    using Batch = task_batch_t<Task>;
     Rng rng(mix_seed(o_.seed, static_cast<std::uint64_t>(e), b + 1));
-    Batch batch = hooks.load(rows, rng);
+    Batch batch = task.load(rows, rng);
     const std::uint64_t seed = mix_seed(o_.seed ^ 0x5bd1e995ULL, static_cast<std::uint64_t>(e), b + 1);
     std::vector<Position> bp;
     for (index_t r : rows) bp.push_back(positions[static_cast<std::size_t>(r)]);
     StepStats s;
     if (comm().size() == 1 && (o_.chunk <= 0 || static_cast<index_t>(rows.size()) <= o_.chunk)) {
-      s = single_pass(batch, bp, hooks, seed);
+      s = single_pass(batch, bp, task, seed);
     } else {
-      s = multistage_step<T>(model_, batch, bp, hooks.forward, hooks.slice, miner_, loss_, seed,
-                             StepPlan{.chunk = o_.chunk, .comm = &comm()});
+      auto forward = [&](Context<T>& ctx, const Batch& x) { return task.forward(ctx, x); };
+      const StepPlan plan{.chunk = o_.chunk, .comm = &comm()};
+      if constexpr (requires { task.slice(batch, index_t{0}, index_t{1}); }) {
+        if (detail::task_slices(task)) {
+          auto slice = [&](const Batch& x, index_t i, index_t j) { return task.slice(x, i, j); };
+          s = multistage_step<T>(model_, batch, bp, forward, slice, miner_, loss_, seed, plan, dist_, masks_);
+        }
+      }
+      MSSPLACE_CHECK(detail::task_slices(task), ValueError,
+                     "multi-stage step: the training hooks have no `slice` (needed for --chunk and for several ranks)");
     }
     MSSPLACE_CHECK(std::isfinite(s.loss), Error, "Trainer: loss is ", s.loss, " at epoch ", e, ", batch ", b + 1, " of ",
                    nb, "; stopping (lower the learning rate or check the inputs)");
@@ -242,18 +299,17 @@ class Trainer {
   }
 
   // The whole batch on one tape (the step of reference §8).
-  template <class Batch, class T>
-  StepStats single_pass(const Batch& batch, const std::vector<Position>& bp, const TrainingHooks<Batch, T>& hooks,
-                        std::uint64_t seed) {
+  template <class Task>
+  StepStats single_pass(const task_batch_t<Task>& batch, const std::vector<Position>& bp, Task& task, std::uint64_t seed) {
     Context<T> ctx(Mode::train, seed);
     opt_.zero_grad();
-    Var<T> emb = hooks.forward(ctx, batch);
+    Var<T> emb = task.forward(ctx, batch);
     MSSPLACE_CHECK(emb.shape().rank() == 2 && emb.dim(0) == static_cast<index_t>(bp.size()), ShapeError,
                    "Trainer: the model returned descriptors of shape ", emb.shape().str(), " for a batch of ", bp.size());
     Triplets t;
     {
       NoGradGuard<T> ng(ctx);
-      t = miner_.mine(EuclideanDistance{}.matrix(emb.value()), make_masks(bp));
+      t = miner_.mine(dist_.matrix(emb.value()), masks_(bp));
     }
     auto res = loss_(emb, t);
     if (std::isfinite(res.stats.loss) && res.loss.requires_grad()) ctx.backward(res.loss);
@@ -262,7 +318,6 @@ class Trainer {
   }
 
   // Parameters, buffers, optimiser state and run position from rank 0.
-  template <class T>
   void sync_from_root() {
     Collective& c = comm();
     if (c.size() == 1) return;
@@ -305,6 +360,10 @@ class Trainer {
   BS bs_policy_;
   MinerT miner_;
   Loss loss_;
+  Dist dist_;
+  Masks masks_;
+  SamplerT sampler_;
+  Sched schedule_;
   TrainerOptions o_;
   RunPosition pos_;
   std::vector<EpochLog> history_;

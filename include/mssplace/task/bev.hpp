@@ -1,0 +1,171 @@
+#pragma once
+// The `bev` task: place recognition from bird's-eye-view density images (KITTI in
+// BEVPlace's layout, data/kitti_bev.hpp), the same task design as task/task.hpp on
+// frames in memory instead of a PlaceDataset (its recipe, with the held-out
+// validation protocol, is app/mssplace_app/recipes/bev.hpp):
+//   model     BevModel = ImageBranch<ResNet18FPN<1, 256>, GeM, Add>: the semantic branch's
+//             trunk and head on one-channel BEV images (any trunk/head: BevBranch<Backbone, Head>),
+//             or BevNetVladModel (--head netvlad)
+//   load      the rows' images, with the BEV augmentations (data/augment_bev.hpp) on the train split
+//   input     pixels / 255, optionally averaged over pool x pool blocks (data::bev_to_tensor),
+//             or resampled to polar rings x sectors (data::bev_to_polar)
+//   config    bev_input_options / bev_head read back what the recipe's run configuration stored
+#include <algorithm>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "mssplace/core/geo.hpp"
+#include "mssplace/data/augment_bev.hpp"
+#include "mssplace/data/bev_raster.hpp"
+#include "mssplace/data/kitti_bev.hpp"
+#include "mssplace/data/kitti_bev_polar.hpp"
+#include "mssplace/eval/frame_protocol.hpp"
+#include "mssplace/eval/recall.hpp"
+#include "mssplace/io/run_config.hpp"
+#include "mssplace/layers/netvlad.hpp"
+#include "mssplace/models/image_branch.hpp"
+
+namespace mssplace {
+
+/// A BEV branch with any trunk and head (one "camera": the BEV image).
+template <class Backbone, class Head>
+using BevBranch = ImageBranch<Backbone, Head, Add<scalar_of_t<Backbone>>>;
+
+/// The default BEV model: ResNet18 (conv1..layer3) + lateral 1x1 256 + GeM on one channel.
+template <class T = float>
+struct BevModel : ImageBranch<ResNet18FPN<1, 256, T>, GeM<T>, Add<T>> {
+  using ImageBranch<ResNet18FPN<1, 256, T>, GeM<T>, Add<T>>::ImageBranch;
+  static constexpr index_t dim = 256;
+};
+
+/// The same trunk with a NetVLAD head (32 clusters, OPR's projection back to 256).
+template <class T = float>
+struct BevNetVladModel : ImageBranch<ResNet18FPN<1, 256, T>, NetVLAD<256, 32, T>, Add<T>> {
+  using ImageBranch<ResNet18FPN<1, 256, T>, NetVLAD<256, 32, T>, Add<T>>::ImageBranch;
+  static constexpr index_t dim = 256;
+};
+
+/// Calls f(model) with a fresh BEV model of the named head ("gem" or "netvlad").
+template <class F>
+decltype(auto) with_bev_model(const std::string& head, std::uint64_t seed, F&& f) {
+  Rng rng(seed);
+  if (head == "netvlad") {
+    BevNetVladModel<float> m(rng);
+    return f(m);
+  }
+  MSSPLACE_CHECK(head == "gem", ValueError, "unknown bev head '", head, "' (expected gem or netvlad)");
+  BevModel<float> m(rng);
+  return f(m);
+}
+
+/// The frames of some sequences in memory, with positions kept apart between sequences.
+struct BevFrames {
+  std::vector<data::Image8> images;
+  std::vector<Position> positions;
+  std::vector<std::string> sequence;  ///< per frame
+  std::vector<index_t> frame;         ///< per frame: its index in its sequence
+  index_t size() const { return static_cast<index_t>(images.size()); }
+};
+
+struct BevInputOptions {
+  int pool = 1;                        ///< average pool x pool pixel blocks before the network (1 = full resolution)
+  int polar_rings = 0, polar_sectors = 0;  ///< > 0: resample to rings x sectors about the centre instead (pool unused)
+  bool polar() const { return polar_rings > 0 && polar_sectors > 0; }
+};
+
+/// One BEV image as the network's input [1, h, w].
+inline Tensor<float> bev_input(const data::Image8& img, const BevInputOptions& in) {
+  return in.polar() ? data::bev_to_polar(img, in.polar_rings, in.polar_sectors) : data::bev_to_tensor(img, in.pool);
+}
+
+/// [B, 1, H, W] of the chosen frames (augmented when aug is given).
+inline Tensor<float> bev_batch(const std::vector<data::Image8>& images, const std::vector<index_t>& rows,
+                               const BevInputOptions& in, Rng* rng = nullptr, const data::BevAugmentOptions* aug = nullptr) {
+  MSSPLACE_CHECK(!rows.empty(), ValueError, "bev_batch: no rows");
+  std::vector<Tensor<float>> ts;
+  for (index_t r : rows) {
+    data::Image8 img = images.at(static_cast<std::size_t>(r));
+    if (aug && rng) data::augment_bev(img, *rng, *aug);
+    ts.push_back(bev_input(img, in));
+  }
+  const index_t H = ts[0].dim(1), W = ts[0].dim(2), n = H * W;
+  auto out = Tensor<float>::empty({static_cast<index_t>(rows.size()), 1, H, W});
+  for (std::size_t i = 0; i < ts.size(); ++i) std::copy(ts[i].data(), ts[i].data() + n, out.data() + static_cast<index_t>(i) * n);
+  return out;
+}
+
+/// Descriptors [N, D] of every image (eval mode, no tape), in batches.
+template <class Model>
+Tensor<float> describe_bev(Model& model, const std::vector<data::Image8>& images, const BevInputOptions& in,
+                           index_t batch = 32) {
+  return eval::compute_descriptors(static_cast<index_t>(images.size()), [&](index_t b, index_t e) {
+    std::vector<index_t> rows;
+    for (index_t i = b; i < e; ++i) rows.push_back(i);
+    Context<float> ctx(Mode::eval);
+    NoGradGuard<float> ng(ctx);
+    return model.forward(ctx, ctx.input(bev_batch(images, rows, in))).value().clone();
+  }, batch);
+}
+
+/// Input options of BEV weights from their configuration (pool from bev.pool; IoError when it is not a bev run).
+inline BevInputOptions bev_input_options(const io::RunConfig& rc) {
+  MSSPLACE_CHECK(rc.modality == "bev", IoError, rc.source, ": weights of modality '", rc.modality,
+                 "', not a bev model (train one with `mssplace train --dataset kitti-bev`)");
+  BevInputOptions in;
+  if (rc.bev.is_object() && rc.bev.contains("pool")) {
+    MSSPLACE_CHECK(rc.bev["pool"].is_number_integer() && rc.bev["pool"].get<int>() >= 1, IoError, rc.source,
+                   ": mssplace.config key 'bev.pool' must be a positive integer, got ", rc.bev["pool"].dump());
+    in.pool = rc.bev["pool"].get<int>();
+  }
+  for (auto [key, field] : {std::pair{"polar_rings", &in.polar_rings}, std::pair{"polar_sectors", &in.polar_sectors}})
+    if (rc.bev.is_object() && rc.bev.contains(key)) {
+      MSSPLACE_CHECK(rc.bev[key].is_number_integer() && rc.bev[key].get<int>() >= 0, IoError, rc.source,
+                     ": mssplace.config key 'bev.", key, "' must be a non-negative integer, got ", rc.bev[key].dump());
+      *field = rc.bev[key].get<int>();
+    }
+  return in;
+}
+
+/// The head a BEV run configuration names (extra.head; "gem" when not recorded).
+inline std::string bev_head(const io::RunConfig& rc) {
+  if (!rc.extra.is_object() || !rc.extra.contains("head")) return "gem";
+  MSSPLACE_CHECK(rc.extra["head"].is_string(), IoError, rc.source, ": mssplace.config key 'extra.head' must be a string");
+  return rc.extra["head"].get<std::string>();
+}
+
+/// The bev task: its model (of any BEV head), the input it is fed and how a batch is loaded.
+template <class M = BevModel<float>>
+struct BevTask {
+  static constexpr std::string_view name = "bev";
+  using Model = M;
+  static constexpr index_t dim = M::dim;
+  Model model;
+  BevInputOptions input;
+  BevTask(const BevInputOptions& in, Rng& init) : model(init), input(in) {}
+
+  /// [B, 1, H, W] of the rows (augmented when aug is given).
+  Tensor<float> load(const std::vector<data::Image8>& images, const std::vector<index_t>& rows, Rng* rng = nullptr,
+                     const data::BevAugmentOptions* aug = nullptr) const {
+    return bev_batch(images, rows, input, rng, aug);
+  }
+  Var<float> forward(Context<float>& ctx, const Tensor<float>& batch) { return model.forward(ctx, ctx.input(batch)); }
+  Tensor<float> describe(const std::vector<data::Image8>& images, index_t batch = 32) {
+    return describe_bev(model, images, input, batch);
+  }
+};
+
+/// Calls f(task) with a fresh bev task of the named head ("gem" or "netvlad"), initialised from seed.
+template <class F>
+decltype(auto) with_bev_task(const std::string& head, const BevInputOptions& in, std::uint64_t seed, F&& f) {
+  Rng rng(seed);
+  if (head == "netvlad") {
+    BevTask<BevNetVladModel<float>> t(in, rng);
+    return f(t);
+  }
+  MSSPLACE_CHECK(head == "gem", ValueError, "unknown bev head '", head, "' (expected gem or netvlad)");
+  BevTask<BevModel<float>> t(in, rng);
+  return f(t);
+}
+
+}  // namespace mssplace
