@@ -15,7 +15,7 @@
 #include <mssplace/io/safetensors.hpp>
 #include <mssplace/models/mssplace.hpp>
 #include <mssplace/sparse/sparse_tensor.hpp>
-#include <mssplace/train/bev.hpp>
+#include <mssplace/task/bev.hpp>
 
 #include "support/testing.hpp"
 

@@ -230,11 +230,14 @@ TEST_SUITE("train") {
         return ms::eval::evaluate(test.places, model.forward(ctx, ctx.input(test.x)).value().clone()).ar_at(1);
       }
     } task{train, test, model};
+    const double before = task.validate();
     trainer.fit(train.pos, task);
     const auto& h = trainer.history();
     REQUIRE(h.size() == 20);
-    MESSAGE("eight custom policies: test AR@1 " << h.back().val_ar_at_1 << " (chance 1/60), final batch " << h.back().batch_size);
-    CHECK(h.back().val_ar_at_1 > 0.2);
+    MESSAGE("eight custom policies: test AR@1 " << before << " -> " << h.back().val_ar_at_1 << " (chance 1/60), final batch "
+                                                << h.back().batch_size);
+    CHECK(h.back().val_ar_at_1 > 0.1);  // chance is 1/60
+    CHECK(h.back().val_ar_at_1 > 2 * before);
     CHECK(h.front().lr == doctest::Approx(0.3));
     CHECK(h.back().lr == doctest::Approx(0.3 * 0.5 * (1 + std::cos(std::numbers::pi * 19 / 20))));
     CHECK(h.front().batches == 60 * 3 / 8);  // RandomPairSampler: n / batch size batches

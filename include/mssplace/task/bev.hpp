@@ -46,19 +46,6 @@ struct BevNetVladModel : ImageBranch<ResNet18FPN<1, 256, T>, NetVLAD<256, 32, T>
   static constexpr index_t dim = 256;
 };
 
-/// Calls f(model) with a fresh BEV model of the named head ("gem" or "netvlad").
-template <class F>
-decltype(auto) with_bev_model(const std::string& head, std::uint64_t seed, F&& f) {
-  Rng rng(seed);
-  if (head == "netvlad") {
-    BevNetVladModel<float> m(rng);
-    return f(m);
-  }
-  MSSPLACE_CHECK(head == "gem", ValueError, "unknown bev head '", head, "' (expected gem or netvlad)");
-  BevModel<float> m(rng);
-  return f(m);
-}
-
 /// The frames of some sequences in memory, with positions kept apart between sequences.
 struct BevFrames {
   std::vector<data::Image8> images;

@@ -44,76 +44,71 @@ inline io::ImageConfig camera_config(const data::Image8& img, bool rgb) {
 }
 }  // namespace detail
 
-struct ImageTask {
-  static constexpr std::string_view name = "image";
-  using Model = ImageModel<float>;
+/// A task on the run's cameras; Kind says what each camera gives (image or mask) and which model reads it.
+template <class Kind>
+struct CameraTask {
+  static constexpr std::string_view name = Kind::name;
+  using Model = typename Kind::Model;
   static constexpr index_t dim = 256;
   static constexpr index_t default_chunk = 128;  // ~15 MB of tape per sample
   static constexpr FileKind files = FileKind::images;
 
   Model model;
   std::vector<std::string> cameras;
-  ImageTask(const TaskSettings& s, Rng& init) : model(init), cameras(s.cameras) {}
+  CameraTask(const TaskSettings& s, Rng& init) : model(init), cameras(s.cameras) {}
 
-  static void select(data::PlaceDatasetOptions& o) { o.images = true; }
+  static void select(data::PlaceDatasetOptions& o) { Kind::select(o); }
   data::PlaceSample load(const data::PlaceDataset& ds, index_t row, Rng& rng, bool augment) const {
     data::PlaceSample s;
     s.index = row;
     for (const auto& c : cameras) {
-      auto img = ds.load_image(row, c);
-      if (augment) data::augment_image(img, rng);
-      s.images[c] = data::image_to_tensor(img);
+      auto img = Kind::read(ds, row, c);
+      if (augment) Kind::augment(img, rng);
+      Kind::inputs(s)[c] = Kind::to_tensor(img);
     }
     return s;
   }
   data::PlaceSample read_file(const std::string& path, data::CloudFormat) const {
     data::PlaceSample s;
-    s.images[cameras.at(0)] = data::image_to_tensor(data::read_image(path, {.channels = 3}));
+    Kind::inputs(s)[cameras.at(0)] = Kind::to_tensor(data::read_image(path, {.channels = Kind::channels}));
     return s;
   }
   Var<float> forward(Context<float>& ctx, const data::PlaceBatch& b) {
-    return model.forward(ctx, detail::camera_inputs(ctx, b.images, cameras));
+    return model.forward(ctx, detail::camera_inputs(ctx, Kind::inputs(b), cameras));
   }
   void run_config(io::RunConfig& r, const data::PlaceDataset& train) const {
     r.cameras = cameras;
-    if (train.size() > 0 && !cameras.empty()) r.image = detail::camera_config(train.load_image(0, cameras[0]), true);
+    if (train.size() > 0 && !cameras.empty()) r.image = detail::camera_config(Kind::read(train, 0, cameras[0]), Kind::channels == 3);
   }
 };
 
-struct SemanticTask {
+/// Normalised RGB images into ImageModel.
+struct CameraImages {
+  static constexpr std::string_view name = "image";
+  using Model = ImageModel<float>;
+  static constexpr int channels = 3;
+  static void select(data::PlaceDatasetOptions& o) { o.images = true; }
+  static data::Image8 read(const data::PlaceDataset& ds, index_t row, const std::string& cam) { return ds.load_image(row, cam); }
+  static void augment(data::Image8& img, Rng& rng) { data::augment_image(img, rng); }
+  static Tensor<float> to_tensor(const data::Image8& img) { return data::image_to_tensor(img); }
+  template <class S>
+  static auto& inputs(S& s) { return s.images; }
+};
+
+/// Semantic masks (class id / 255) into SemanticModel.
+struct CameraMasks {
   static constexpr std::string_view name = "semantic";
   using Model = SemanticModel<float>;
-  static constexpr index_t dim = 256;
-  static constexpr index_t default_chunk = 128;
-  static constexpr FileKind files = FileKind::images;
-
-  Model model;
-  std::vector<std::string> cameras;
-  SemanticTask(const TaskSettings& s, Rng& init) : model(init), cameras(s.cameras) {}
-
+  static constexpr int channels = 1;
   static void select(data::PlaceDatasetOptions& o) { o.masks = true; }
-  data::PlaceSample load(const data::PlaceDataset& ds, index_t row, Rng& rng, bool augment) const {
-    data::PlaceSample s;
-    s.index = row;
-    for (const auto& c : cameras) {
-      auto mask = ds.load_mask(row, c);
-      if (augment) data::augment_mask(mask, rng);
-      s.masks[c] = data::mask_to_tensor(mask);
-    }
-    return s;
-  }
-  data::PlaceSample read_file(const std::string& path, data::CloudFormat) const {
-    data::PlaceSample s;
-    s.masks[cameras.at(0)] = data::mask_to_tensor(data::read_image(path, {.channels = 1}));
-    return s;
-  }
-  Var<float> forward(Context<float>& ctx, const data::PlaceBatch& b) {
-    return model.forward(ctx, detail::camera_inputs(ctx, b.masks, cameras));
-  }
-  void run_config(io::RunConfig& r, const data::PlaceDataset& train) const {
-    r.cameras = cameras;
-    if (train.size() > 0 && !cameras.empty()) r.image = detail::camera_config(train.load_mask(0, cameras[0]), false);
-  }
+  static data::Image8 read(const data::PlaceDataset& ds, index_t row, const std::string& cam) { return ds.load_mask(row, cam); }
+  static void augment(data::Image8& img, Rng& rng) { data::augment_mask(img, rng); }
+  static Tensor<float> to_tensor(const data::Image8& img) { return data::mask_to_tensor(img); }
+  template <class S>
+  static auto& inputs(S& s) { return s.masks; }
 };
+
+using ImageTask = CameraTask<CameraImages>;
+using SemanticTask = CameraTask<CameraMasks>;
 
 }  // namespace mssplace

@@ -144,7 +144,7 @@ template <class... Ts>
 
 /// Calls f(std::type_identity<T>{}) with the task that `name` names; ValueError listing the names otherwise.
 template <class... Ts, class F>
-decltype(auto) with_task(TaskList<Ts...> list, std::string_view name, F&& f) {
+auto with_task(TaskList<Ts...> list, std::string_view name, F&& f) {  // by value: r is a local
   using R = decltype(f(std::type_identity<std::tuple_element_t<0, std::tuple<Ts...>>>{}));
   if constexpr (std::is_void_v<R>) {
     bool found = false;
