@@ -106,7 +106,7 @@ struct ManhattanDistance {
     return d;
   }
 };
-static_assert(ms::Distance<ManhattanDistance>);
+static_assert(ms::HasDistanceMatrix<ManhattanDistance>);
 // [/doc]
 
 // [doc:masks] tighter radii than the reference: positives within 8 m, negatives beyond 30 m.

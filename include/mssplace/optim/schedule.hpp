@@ -8,6 +8,7 @@
 #include <utility>
 #include <vector>
 
+#include "mssplace/contracts/metric_learning.hpp"
 #include "mssplace/core/error.hpp"
 
 namespace mssplace::optim {
@@ -45,5 +46,20 @@ class MultiStepLR {
   double base_lr_;
   int epoch_ = 0;
 };
+
+/// The Trainer's schedule policy (MultiStepLR): lr * gamma^(number of milestones < e) for
+/// epoch e, multiplied out step by step (not pow(), so the rates are the bits the trainer
+/// always used); MultiStepLR above drives an optimiser directly.
+struct MultiStepSchedule {
+  std::vector<int> milestones{40, 60};
+  double gamma = 0.1;
+  double lr(int e, double base_lr) const {
+    double lr = base_lr;
+    for (int m : milestones)
+      if (e > m) lr *= gamma;
+    return lr;
+  }
+};
+static_assert(check_schedule<MultiStepSchedule>());
 
 }  // namespace mssplace::optim

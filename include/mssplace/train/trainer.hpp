@@ -36,9 +36,11 @@
 #include <string>
 #include <vector>
 
+#include "mssplace/contracts/metric_learning.hpp"
 #include "mssplace/io/state_dict.hpp"
 #include "mssplace/loss/triplet_margin.hpp"
-#include "mssplace/mining/miner_concept.hpp"
+#include "mssplace/mining/batch_hard.hpp"
+#include "mssplace/optim/schedule.hpp"
 #include "mssplace/train/batch_sampler.hpp"
 #include "mssplace/train/batch_size.hpp"
 #include "mssplace/train/checkpoint.hpp"
@@ -108,8 +110,8 @@ class Trainer {
   static_assert(Miner<MinerT>, "Trainer: the miner needs `Triplets mine(const Tensor<float>& distances, const BatchMasks&)`");
   static_assert(TripletLoss<Loss>, "Trainer: the loss needs `LossResult<float> operator()(const Var<float>& descriptors, "
                                    "const Triplets&) const`");
-  static_assert(Distance<Dist, T>, "Trainer: the distance needs `Tensor<T> matrix(const Tensor<T>& descriptors) const` "
-                                   "(the detached [B, B] matrix the miner reads)");
+  static_assert(HasDistanceMatrix<Dist>, "Trainer: the distance needs `Tensor<T> matrix(const Tensor<T>& descriptors) const` "
+                                         "(the detached [B, B] matrix the miner reads)");
   static_assert(PlaceMasks<Masks>, "Trainer: the masks policy needs `BatchMasks operator()(const std::vector<Position>&) const`");
   static_assert(Sampler<SamplerT>, "Trainer: the sampler needs `SampledEpoch epoch(const NeighbourIndex&, const SamplerRequest&) const`");
   static_assert(Schedule<Sched>, "Trainer: the schedule needs `double lr(int epoch, double base_lr) const`");
