@@ -47,6 +47,10 @@ class MultiStepLR {
   int epoch_ = 0;
 };
 
+}  // namespace mssplace::optim
+
+namespace mssplace {
+
 /// The Trainer's schedule policy (MultiStepLR): lr * gamma^(number of milestones < e) for
 /// epoch e, multiplied out step by step (not pow(), so the rates are the bits the trainer
 /// always used); MultiStepLR above drives an optimiser directly.
@@ -62,4 +66,4 @@ struct MultiStepSchedule {
 };
 static_assert(check_schedule<MultiStepSchedule>());
 
-}  // namespace mssplace::optim
+}  // namespace mssplace
