@@ -4,6 +4,8 @@
 
 #include <mssplace/autograd/gradcheck.hpp>
 #include <mssplace/loss/triplet_margin.hpp>
+#include <mssplace/mining/batch_hard.hpp>
+#include <mssplace/mining/masks.hpp>
 
 #include "support/testing.hpp"
 
