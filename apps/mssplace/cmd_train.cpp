@@ -152,10 +152,10 @@ mssplace::cli::Register reg{{"train", "Train one branch (lidar, image, semantic,
                              [](CLI::App& app) {
                                auto a = std::make_shared<Args>();
                                app.add_option("--data,-d", a->data, "dataset root (train.csv, test.csv, tracks)")->required();
-                               std::vector<std::string> modalities = task_names(BuiltinTasks{});
+                               std::vector<std::string> modalities = mssplace::task_names(mssplace::BuiltinTasks{});
                                modalities.push_back("bev");
                                std::string help;
-                               for (const auto& n : task_names(BuiltinTasks{}, false)) help += n + " | ";
+                               for (const auto& n : mssplace::task_names(mssplace::BuiltinTasks{}, false)) help += n + " | ";
                                app.add_option("--modality,-m", a->modality, help + "bev (kitti-bev)")->check(CLI::IsMember(modalities));
                                app.add_option("--cameras", a->cameras, "camera set F, F+B, L+R, A or a comma list of names")
                                    ->capture_default_str();
