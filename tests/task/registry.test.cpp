@@ -75,6 +75,6 @@ TEST_SUITE("task") {
     CHECK(with_task(BuiltinTasks{}, "cloud", []<class Tk>(std::type_identity<Tk>) { return std::string(Tk::name); }) == "lidar");
     CHECK(with_task(BuiltinTasks{}, "text", []<class Tk>(std::type_identity<Tk>) { return Tk::dim; }) == 128);
     CHECK_THROWS_WITH_AS(with_task(BuiltinTasks{}, "radar", []<class Tk>(std::type_identity<Tk>) {}),
-                         "unknown modality 'radar' (expected lidar, image, semantic, text)", ValueError);
+                         "unknown modality 'radar' (expected lidar, image, semantic or text)", ValueError);
   }
 }

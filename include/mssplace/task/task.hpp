@@ -137,8 +137,9 @@ std::vector<std::string> task_names(TaskList<Ts...>, bool aliases = true) {
 
 template <class... Ts>
 [[noreturn]] void fail_unknown_task(TaskList<Ts...> list, std::string_view name) {
-  std::string names;
-  for (const auto& n : task_names(list, false)) names += (names.empty() ? "" : ", ") + n;
+  const auto all = task_names(list, false);
+  std::string names;  // "a, b, c or d", as the message always read
+  for (std::size_t i = 0; i < all.size(); ++i) names += (i == 0 ? "" : i + 1 == all.size() ? " or " : ", ") + all[i];
   fail<ValueError>("unknown modality '", name, "' (expected ", names, ")");
 }
 
