@@ -15,7 +15,7 @@
 #include <mssplace/eval/hnsw.hpp>
 #include <mssplace/eval/report.hpp>
 #include <mssplace/io/safetensors.hpp>
-#include <mssplace/train/unimodal.hpp>
+#include <mssplace_app/recipes/unimodal.hpp>
 #include <mssplace/data/cameras.hpp>
 #include <string>
 #include <vector>

@@ -18,4 +18,5 @@
 #include "mssplace/data.hpp"
 #include "mssplace/eval.hpp"
 #include "mssplace/train.hpp"
+#include "mssplace/task.hpp"
 #include "mssplace/util.hpp"

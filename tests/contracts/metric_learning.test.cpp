@@ -38,7 +38,7 @@ struct NoZeroGrad {
   double lr() const { return 0; }
 };
 struct LrMutable {
-  double lr_at(int) { return 0; }
+  double lr(int, double) { return 0; }
 };
 struct FusionNoOutputType {
   Var<float> forward(Context<float>&, const std::vector<Var<float>>& xs) { return xs[0]; }
@@ -48,9 +48,9 @@ struct FusionNoOutputType {
 TEST_SUITE("contracts") {
   TEST_CASE("metric learning: the shipped policies satisfy their concepts") {
     static_assert(Miner<BatchHardMiner> && TripletLoss<TripletMarginLoss<>> && Distance<EuclideanDistance>);
-    static_assert(Sampler<BatchSampler> && BatchSizePolicy<DynamicBatchSize> && BatchSizePolicy<FixedBatchSize>);
+    static_assert(Sampler<PairSampler> && BatchSizePolicy<DynamicBatchSize> && BatchSizePolicy<FixedBatchSize>);
     static_assert(check_optimizer<optim::Adam<float>>() && check_optimizer<optim::SGD<float>>());
-    static_assert(check_schedule<optim::MultiStepLR<optim::Adam<float>>>());
+    static_assert(check_schedule<MultiStepSchedule>());
     static_assert(check_fusion<Add<float>, Var<float>>() && check_fusion<Concat<float>, Var<float>>());
     CHECK(true);
   }

@@ -10,10 +10,11 @@
 //   TripletLoss       LossResult<float> l(const Var<float>& emb [B, D], const Triplets&)  TripletMarginLoss<>
 //   Distance          Tensor<float> d.matrix(const Tensor<float>& [B, D])   (no gradient) EuclideanDistance
 //                     Var<float> d.pairs(const Var<float>&, std::vector<index_t> i, j)
-//   Sampler           std::vector<std::vector<index_t>> s.epoch(); index_t s.skipped_batches()  BatchSampler
+//   PlaceMasks        BatchMasks m(const std::vector<Position>&)                           RadiusMasks
+//   Sampler           SampledEpoch s.epoch(const NeighbourIndex&, const SamplerRequest&)   PairSampler (BatchSampler)
 //   BatchSizePolicy   index_t p.initial(); index_t p.next(index_t bs, double non_zero_rate)     DynamicBatchSize
 //   Optimizer         o.step(); o.zero_grad(); o.set_lr(double); double o.lr()                  optim::Adam, SGD
-//   Schedule          double s.lr_at(int epochs_done)                                           optim::MultiStepLR
+//   Schedule          double s.lr(int epoch, double base_lr)   (epoch from 1)              MultiStepSchedule
 //   Fusion<F, X>      typename F::output_type; F::output_type f.forward(Context&, const std::vector<X>&)  fusion::*
 //
 // Each concept has a check_<name><P>() next to it whose static_asserts say, one
@@ -21,10 +22,12 @@
 //   static_assert(check_miner<MyMiner>());
 #include <concepts>
 #include <cstddef>
+#include <cstdint>
 #include <vector>
 
 #include "mssplace/autograd/context.hpp"
 #include "mssplace/contracts/layer.hpp"
+#include "mssplace/core/geo.hpp"
 #include "mssplace/core/shape.hpp"
 #include "mssplace/core/tensor.hpp"
 
@@ -118,18 +121,40 @@ constexpr bool check_distance() {
   return Distance<D>;
 }
 
-/// S yields one epoch of batches (rows of the dataset) at a time.
+/// M says which pairs of a batch are positives and negatives, from their positions.
+template <class M>
+concept PlaceMasks = requires(const M& m, const std::vector<Position>& p) {
+  { m(p) } -> std::same_as<BatchMasks>;
+};
+template <class M>
+constexpr bool check_place_masks() {
+  static_assert(PlaceMasks<M>, "PlaceMasks: add a const `BatchMasks operator()(const std::vector<Position>& positions)`");
+  return PlaceMasks<M>;
+}
+
+class NeighbourIndex;  // train/neighbours.hpp: the positives / non-negatives of every place
+
+/// What the Trainer asks the sampler for at the start of an epoch.
+struct SamplerRequest {
+  index_t batch_size = 16;   ///< the batch-size policy's current size
+  index_t max_batches = 0;   ///< at most this many batches (0 = no limit)
+  std::uint64_t seed = 0;    ///< from (run seed, epoch): the epoch's batches depend only on these
+};
+/// One epoch of batches (dataset rows) and how many the sampler dropped.
+struct SampledEpoch {
+  std::vector<std::vector<index_t>> batches;
+  index_t skipped_batches = 0;
+};
+
+/// S gives the batches of one epoch (rows of the dataset).
 template <class S>
-concept Sampler = requires(S& s, const S& cs) {
-  { s.epoch() } -> std::convertible_to<std::vector<std::vector<index_t>>>;
-  { cs.skipped_batches() } -> std::convertible_to<index_t>;
+concept Sampler = requires(const S& s, const NeighbourIndex& index, const SamplerRequest& r) {
+  { s.epoch(index, r) } -> std::same_as<SampledEpoch>;
 };
 template <class S>
 constexpr bool check_sampler() {
-  static_assert(requires(S& s) { { s.epoch() } -> std::convertible_to<std::vector<std::vector<index_t>>>; },
-                "Sampler: add `std::vector<std::vector<index_t>> epoch()` (the batches of the next epoch)");
-  static_assert(requires(const S& s) { { s.skipped_batches() } -> std::convertible_to<index_t>; },
-                "Sampler: add `index_t skipped_batches() const` (batches the last epoch() dropped; 0 if none)");
+  static_assert(Sampler<S>, "Sampler: add a const `SampledEpoch epoch(const NeighbourIndex& index, const "
+                            "SamplerRequest& r)` (the batches of an epoch; draw only from r.seed)");
   return Sampler<S>;
 }
 
@@ -166,15 +191,15 @@ constexpr bool check_optimizer() {
   return Optimizer<O>;
 }
 
-/// S gives the learning rate after a number of finished epochs.
+/// S gives the learning rate of an epoch (from 1) from the optimiser's initial rate.
 template <class S>
-concept Schedule = requires(const S& s, int epochs_done) {
-  { s.lr_at(epochs_done) } -> std::convertible_to<double>;
+concept Schedule = requires(const S& s, int epoch, double base_lr) {
+  { s.lr(epoch, base_lr) } -> std::convertible_to<double>;
 };
 template <class S>
 constexpr bool check_schedule() {
-  static_assert(Schedule<S>, "Schedule: add `double lr_at(int epochs_done) const` (the learning rate once "
-                             "epochs_done epochs have finished; lr_at(0) is the first epoch's)");
+  static_assert(Schedule<S>, "Schedule: add `double lr(int epoch, double base_lr) const` (the learning rate of "
+                             "epoch 1, 2, ... from the optimiser's initial one)");
   return Schedule<S>;
 }
 

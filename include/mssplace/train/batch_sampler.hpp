@@ -122,6 +122,18 @@ class BatchSampler {
   Rng rng_;
 };
 
-static_assert(check_sampler<BatchSampler>());
+/// The reference's sampler policy (the Trainer's default): a BatchSampler of positive pairs per epoch.
+struct PairSampler {
+  index_t positives_per_group = 2;
+  bool drop_last = true;
+  SampledEpoch epoch(const NeighbourIndex& index, const SamplerRequest& r) const {
+    BatchSampler s(index, {.batch_size = r.batch_size, .positives_per_group = positives_per_group, .drop_last = drop_last,
+                           .max_batches = r.max_batches, .seed = r.seed});
+    SampledEpoch e{s.epoch(), 0};
+    e.skipped_batches = s.skipped_batches();
+    return e;
+  }
+};
+static_assert(check_sampler<PairSampler>());
 
 }  // namespace mssplace
