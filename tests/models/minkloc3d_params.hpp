@@ -6,7 +6,7 @@
 
 #include <cmath>
 #include <cstdint>
-#include <mssplace/core/concepts.hpp>
+#include <mssplace/contracts/layer.hpp>
 #include <string>
 #include <vector>
 

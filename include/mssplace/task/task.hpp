@@ -31,7 +31,7 @@
 #include <vector>
 
 #include "mssplace/autograd/context.hpp"
-#include "mssplace/core/concepts.hpp"
+#include "mssplace/contracts/layer.hpp"
 #include "mssplace/core/error.hpp"
 #include "mssplace/core/rng.hpp"
 #include "mssplace/data/cloud_io.hpp"
