@@ -24,7 +24,10 @@ same thread count (OMP_NUM_THREADS / OPENBLAS_NUM_THREADS for the binary and
 this process, and torch.set_num_threads). Repetitions are interleaved (every
 row once per repetition, mssplace then torch) and the table shows medians:
 name, mssplace_ms, torch_ms, ratio = mssplace / torch (< 1: mssplace faster).
---cpu-time (with --threads 1) compares CPU time instead: on a machine shared
+--build-default DIR times a second build configured without -march beside --build
+(a user's plain Release build against ours), and --isa-paths avx2,generic times
+forced instruction-set paths (MSSPLACE_ISA) of that build; both add columns with
+their ratio to --build. --cpu-time (with --threads 1) compares CPU time instead: on a machine shared
 with other jobs wall time mostly measures the scheduler.
 
 By default torch runs with the TUNED glibc allocator of pytorch-baseline.md
@@ -82,6 +85,15 @@ def parse_args():
                     help="compare CPU time instead of wall time (robust on a busy machine; needs --threads 1)")
     ap.add_argument("--default-malloc", action="store_true", help="do not tune glibc malloc for torch")
     ap.add_argument("--list", action="store_true", help="list the rows and exit")
+    ap.add_argument("--build-default", default="",
+                    help="a second build folder configured without -march (-DMSSPLACE_NATIVE=OFF, a user's plain "
+                         "Release build): its time per row is added beside --build's, as default_ms and "
+                         "default/native")
+    ap.add_argument("--isa-paths", default="",
+                    help="comma list of instruction-set paths (avx512, avx2, generic) also timed per row with "
+                         "MSSPLACE_ISA set, on --build-default when given (else on --build); the avx2 and generic "
+                         "runs also get OPENBLAS_CORETYPE=Haswell, as an AVX2 machine would. Columns <path>_ms "
+                         "and <path>/native")
     return ap.parse_args()
 
 
@@ -178,19 +190,37 @@ def main():
         if r.get("setup"):
             r["setup"]()
         r["torch"]()  # warm-up (oneDNN primitive creation, first-touch pages)
-    ms = {r["name"]: [] for r in rows}
+    # the mssplace variants timed per row: (column, build folder, environment)
+    variants = [("mssplace", a.build, bench_env)]
+    if a.build_default:
+        variants.append(("default", a.build_default, bench_env))
+    for isa in [p for p in a.isa_paths.split(",") if p]:
+        if isa not in ("avx512", "avx2", "generic"):
+            print(f"compare_torch: --isa-paths: unknown path {isa!r}", file=sys.stderr)
+            return 2
+        e = dict(bench_env, MSSPLACE_ISA=isa)
+        if isa != "avx512":
+            e["OPENBLAS_CORETYPE"] = "Haswell"
+        variants.append((isa, a.build_default or a.build, e))
+    ms = {(v[0], r["name"]): [] for v in variants for r in rows}
     th = {r["name"]: [] for r in rows}
     err = {}
     for rep in range(a.reps):
         for r in rows:
-            if r["name"] not in err:
-                v, e = run_mssplace(a.build, r, a.min_time, bench_env, a.cpu_time)
-                if e:
-                    err[r["name"]] = e
-                else:
-                    ms[r["name"]].append(v)
+            for col, build, venv in variants:
+                key = (col, r["name"])
+                if key not in err:
+                    v, e = run_mssplace(build, r, a.min_time, venv, a.cpu_time)
+                    if e:
+                        err[key] = e
+                    else:
+                        ms[key].append(v)
             th[r["name"]].append(time_torch(r["torch"], a.min_time, a.cpu_time))
         print(f"# rep {rep + 1}/{a.reps} done", file=sys.stderr)
+    if len(variants) > 1:
+        return report_variants(a, rows, variants, ms, th, err)
+    ms = {n: v for (c, n), v in ms.items()}
+    err = {n: e for (c, n), e in err.items()}
 
     out = []
     print(f"{'name':44s} {'mssplace_ms':>12s} {'torch_ms':>10s} {'ratio':>7s}")
@@ -204,6 +234,38 @@ def main():
         ms_s = f"{m:12.3f}" if m is not None else f"{'n/a':>12s}"
         ra_s = f"{ratio:7.2f}" if ratio is not None else f"{'n/a':>7s}"
         print(f"{n:44s} {ms_s} {t:10.3f} {ra_s}" + (f"   ({err[n]})" if n in err else ""))
+    if a.json:
+        with open(a.json, "w") as f:
+            json.dump(out, f, indent=1)
+    return 0
+
+
+def report_variants(a, rows, variants, ms, th, err):
+    """The table with one time column per variant and its ratio to the native build's."""
+    med = lambda xs: statistics.median(xs) if xs else None
+    cols = [v[0] for v in variants]
+    head = f"{'name':44s} {'mssplace_ms':>12s} {'torch_ms':>10s} {'ratio':>7s}"
+    for c in cols[1:]:
+        head += f" {c + '_ms':>12s} {c + '/native':>15s}"
+    print(head)
+    out = []
+    for r in rows:
+        n = r["name"]
+        t = med(th[n])
+        m = med(ms[("mssplace", n)])
+        rec = {"name": n, "mssplace_ms": m, "torch_ms": t, "ratio": m / t if m is not None else None,
+               "mssplace_samples": ms[("mssplace", n)], "torch_samples": th[n]}
+        line = f"{n:44s} " + (f"{m:12.3f}" if m is not None else f"{'n/a':>12s}") + f" {t:10.3f} " + \
+            (f"{m / t:7.2f}" if m is not None else f"{'n/a':>7s}")
+        for c in cols[1:]:
+            v = med(ms[(c, n)])
+            rec[c + "_ms"], rec[c + "_samples"] = v, ms[(c, n)]
+            rec[c + "_vs_native"] = v / m if v is not None and m else None
+            line += (f" {v:12.3f}" if v is not None else f" {'n/a':>12s}") + \
+                (f" {v / m:15.2f}" if v is not None and m else f" {'n/a':>15s}")
+        errs = [f"{c}: {err[(c, n)]}" for c in cols if (c, n) in err]
+        print(line + (f"   ({'; '.join(errs)})" if errs else ""))
+        out.append(rec)
     if a.json:
         with open(a.json, "w") as f:
             json.dump(out, f, indent=1)

@@ -62,6 +62,50 @@ foreach(dir IN LISTS _test_dirs)
     ADD_LABELS 1 PROPERTIES FAIL_REGULAR_EXPRESSION "test cases: +0 ")
 endforeach()
 
+# Every instruction-set path (core/isa.hpp, docs/performance.md "Runtime dispatch"):
+# the op, kernel, sparse, k-NN and loss tests again, built without -march (as a
+# user's plain Release build is), each run once per path with MSSPLACE_ISA set;
+# a path this CPU cannot execute is reported as skipped (exit 77).
+set(MSSPLACE_PORTABLE_TESTS "kernels;ops;sparse;eval/knn;train/triplet" CACHE STRING
+    "Test folders or files rebuilt without -march and run on every instruction-set path (empty = none)")
+if(NOT MSSPLACE_TEST_DIRS AND MSSPLACE_PORTABLE_TESTS)
+  add_library(mssplace_test_portable_main OBJECT support/isa_main.cpp)
+  target_link_libraries(mssplace_test_portable_main PUBLIC mssplace doctest::doctest)
+  add_library(mssplace_test_support_portable INTERFACE)
+  target_link_libraries(mssplace_test_support_portable INTERFACE mssplace mssplace_app mssplace_warnings doctest::doctest)
+  target_include_directories(mssplace_test_support_portable INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(mssplace_test_support_portable INTERFACE
+    MSSPLACE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    MSSPLACE_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden"
+    MSSPLACE_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data"
+    MSSPLACE_PROJECT_VERSION="${PROJECT_VERSION}")
+  target_compile_options(mssplace_test_support_portable INTERFACE ${MSSPLACE_TEST_OPT})
+  foreach(item IN LISTS MSSPLACE_PORTABLE_TESTS)
+    if(IS_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/${item})
+      file(GLOB _srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${item}/*.test.cpp)
+    else()
+      set(_srcs ${CMAKE_CURRENT_SOURCE_DIR}/${item}.test.cpp)
+    endif()
+    string(REPLACE "/" "_" exe "test_portable_${item}")
+    add_executable(${exe} ${_srcs} $<TARGET_OBJECTS:mssplace_test_portable_main>)
+    target_link_libraries(${exe} PRIVATE mssplace_test_support_portable)
+    foreach(isa avx512 avx2 generic)
+      add_test(NAME portable/${isa}/${item} COMMAND ${exe} WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+      set_tests_properties(portable/${isa}/${item} PROPERTIES ENVIRONMENT MSSPLACE_ISA=${isa}
+        SKIP_RETURN_CODE 77 LABELS portable FAIL_REGULAR_EXPRESSION "test cases: +0 ")
+    endforeach()
+  endforeach()
+  # The frozen descriptors of every model on the forced paths of this build (exact on
+  # its own path above; here to 1e-5): MSSPLACE_ISA selects the GEMM and lane kernels.
+  if(TARGET test_models)
+    foreach(isa avx2 generic)
+      add_test(NAME portable/${isa}/models/frozen COMMAND test_models "-tc=frozen*" WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+      set_tests_properties(portable/${isa}/models/frozen PROPERTIES ENVIRONMENT MSSPLACE_ISA=${isa}
+        LABELS portable FAIL_REGULAR_EXPRESSION "test cases: +0 ")
+    endforeach()
+  endif()
+endif()
+
 # Fuzz corpus replay (docs/reliability.md): every checked-in input of
 # tests/fuzz/corpus/<harness>/ through its harness, without libFuzzer.
 if(NOT MSSPLACE_TEST_DIRS OR "fuzz" IN_LIST MSSPLACE_TEST_DIRS)

@@ -2,6 +2,10 @@
 #include <algorithm>
 #include <iostream>
 #include <mssplace/core/error.hpp>
+#include <mssplace/core/isa.hpp>
+#include <mssplace/kernels/blas.hpp>
+#include <mssplace/version.hpp>
+#include <string>
 
 #include "mssplace_app/platform/blas_reexec.hpp"
 
@@ -19,6 +23,13 @@ int main(int argc, char** argv) {
   mssplace::apps::prefer_avx512_blas(argv);
   CLI::App app{"mssplace: multimodal place recognition (MSSPlace) on the CPU"};
   app.require_subcommand(1);
+  // which kernels run: the instruction-set path (core/isa.hpp, MSSPLACE_ISA) and OpenBLAS's set
+  app.set_version_flag("--version", [] {
+    std::string v = std::string("mssplace ") + mssplace::version + "\ninstruction set: " + mssplace::isa_summary() +
+                    "\nblas kernels: " + mssplace::kernels::blas_kernels();
+    if (!mssplace::isa_note().empty()) v += "\nnote: " + mssplace::isa_note();
+    return v;
+  });
   auto& cmds = mssplace::cli::registry();
   std::sort(cmds.begin(), cmds.end(), [](const auto& a, const auto& b) { return a.name < b.name; });
   for (auto& c : cmds) c.setup(*app.add_subcommand(c.name, c.help));

@@ -65,12 +65,19 @@ double check(const Case& c, const Operands& o, const std::vector<float>& got, fl
 }  // namespace
 
 TEST_SUITE("kernels") {
-  TEST_CASE("AVX-512 SGEMM equals a double reference (transposes, edges, K-blocks, beta 0 / 1 / other)") {
-#if defined(__AVX512F__)
+  // Each of our kernels where this CPU runs it (core/isa.hpp: they are compiled
+  // into every x86-64 build, with or without -march).
+  template <class Sgemm>
+  void check_kernel(const char* name, Isa needs, Sgemm sgemm) {
+    if (cpu_isa() < needs) {
+      MESSAGE("skipped ", name, ": this CPU has only ", isa_name(cpu_isa()));
+      return;
+    }
     std::uint64_t seed = 10;
     for (const Case& c : cases) {
       const Operands o = operands(c, seed += 3);
       for (float beta : {0.0f, 1.0f, -0.5f}) {
+        CAPTURE(name);
         CAPTURE(c.ta);
         CAPTURE(c.tb);
         CAPTURE(c.M);
@@ -81,23 +88,35 @@ TEST_SUITE("kernels") {
         if (beta == 0.0f)  // beta = 0 must not read C: NaNs there stay out of the result
           for (index_t i = 0; i < c.M; ++i)
             for (index_t j = 0; j < c.N; ++j) C[i * o.ldc + j] = std::numeric_limits<float>::quiet_NaN();
-        kernels::avx512::sgemm(c.ta, c.tb, c.M, c.N, c.K, 0.75f, o.A.data(), o.lda, o.B.data(), o.ldb, beta,
-                                   C.data(), o.ldc);
+        sgemm(c.ta, c.tb, c.M, c.N, c.K, 0.75f, o.A.data(), o.lda, o.B.data(), o.ldb, beta, C.data(), o.ldc);
         // float sums of up to 900 products of values in [-1, 1]
         CHECK(check(c, o, C, 0.75f, beta) < 2e-6 * double(c.K) + 1e-6);
       }
     }
+  }
+
+  TEST_CASE("AVX-512 SGEMM equals a double reference (transposes, edges, K-blocks, beta 0 / 1 / other)") {
+#if MSSPLACE_X86_DISPATCH
+    check_kernel("avx512", Isa::avx512, kernels::avx512::sgemm);
 #else
-    MESSAGE("skipped: built without AVX-512 (configure with -march=native on an AVX-512 CPU)");
+    MESSAGE("skipped: not an x86-64 GCC/Clang build");
 #endif
   }
 
-  TEST_CASE("gemm dispatch: the library kernel and the AVX-512 kernel agree inside a parallel region") {
+  TEST_CASE("AVX2 SGEMM equals a double reference (transposes, edges, K-blocks, beta 0 / 1 / other)") {
+#if MSSPLACE_X86_DISPATCH
+    check_kernel("avx2", Isa::avx2, kernels::avx2::sgemm);
+#else
+    MESSAGE("skipped: not an x86-64 GCC/Clang build");
+#endif
+  }
+
+  TEST_CASE("gemm dispatch: the library kernel and our kernels agree inside a parallel region") {
     struct Restore {
       ~Restore() { kernels::gemm_kernel() = GemmKernel::automatic; }
     } restore;
-    MESSAGE("OpenBLAS kernels: ", std::string(kernels::blas_kernels()), "; AVX-512 SGEMM on automatic: ",
-            kernels::use_avx512_sgemm());
+    MESSAGE("OpenBLAS kernels: ", std::string(kernels::blas_kernels()), "; path ", isa_summary(),
+            "; AVX-512 SGEMM on automatic: ", kernels::use_avx512_sgemm());
     const Case c{false, true, 40, 70, 300};
     const Operands o = operands(c, 99);
     auto run = [&](GemmKernel k) {
@@ -113,7 +132,8 @@ TEST_SUITE("kernels") {
     };
     const auto lib = run(GemmKernel::library);
     CHECK(check(c, o, lib, 1.0f, 1.0f) < 1e-4);
-    CHECK(check(c, o, run(GemmKernel::avx512), 1.0f, 1.0f) < 1e-4);
+    CHECK(check(c, o, run(GemmKernel::avx512), 1.0f, 1.0f) < 1e-4);  // the library's where the CPU lacks it
+    CHECK(check(c, o, run(GemmKernel::avx2), 1.0f, 1.0f) < 1e-4);
     CHECK(check(c, o, run(GemmKernel::automatic), 1.0f, 1.0f) < 1e-4);
   }
 }

@@ -12,6 +12,7 @@
 #include <set>
 #include <string>
 
+#include <mssplace/core/isa.hpp>
 #include <mssplace/io/safetensors.hpp>
 #include <mssplace/models/mssplace.hpp>
 #include <mssplace/sparse/sparse_tensor.hpp>
@@ -27,14 +28,11 @@ using namespace mssplace;
 
 namespace {
 
+// The compiled instruction set, and the run-time path where it differs
+// (MSSPLACE_ISA, core/isa.hpp): "avx512" for the native build on its own path.
 std::string build_tag() {
-#if defined(__AVX512F__)
-  std::string isa = "avx512";
-#elif defined(__AVX2__)
-  std::string isa = "avx2";
-#else
-  std::string isa = "generic";
-#endif
+  std::string isa = isa_name(compiled_isa());
+  if (active_isa() != compiled_isa()) isa += std::string("+path-") + isa_name(active_isa());
 #ifdef _OPENMP
   return isa + "/threads=" + std::to_string(omp_get_max_threads());
 #else

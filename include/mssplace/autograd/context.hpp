@@ -31,6 +31,7 @@
 #include <utility>
 
 #include "mssplace/autograd/param.hpp"
+#include "mssplace/core/dispatch.hpp"
 #include "mssplace/core/parallel.hpp"
 #include "mssplace/core/rng.hpp"
 #include "mssplace/core/tensor.hpp"
@@ -201,7 +202,7 @@ class Context {
     const T* s = g.data();
     const index_t count = g.numel();
     constexpr index_t chunk = 1 << 16;
-    parallel_for(0, (count + chunk - 1) / chunk, [&](index_t c) {
+    parallel_for_isa(0, (count + chunk - 1) / chunk, [&](index_t c) {
       for (index_t i = c * chunk, e = std::min(count, i + chunk); i < e; ++i) d[i] += s[i];
     });
   }

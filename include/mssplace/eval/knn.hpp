@@ -19,6 +19,7 @@
 #include <limits>
 #include <vector>
 
+#include "mssplace/core/dispatch.hpp"
 #include "mssplace/core/error.hpp"
 #include "mssplace/core/parallel.hpp"
 #include "mssplace/core/tensor.hpp"
@@ -159,9 +160,9 @@ KnnResult knn_exact(DescriptorView<T> db, DescriptorView<T> queries, index_t k, 
 #ifdef MSSPLACE_OMP
 #pragma omp parallel for schedule(dynamic, 1)
 #endif
-    for (index_t b = 0; b < nblocks; ++b) run_block(b);
+    for (index_t b = 0; b < nblocks; ++b) dispatch([&] { run_block(b); });  // core/dispatch.hpp
   } else {
-    for (index_t b = 0; b < nblocks; ++b) run_block(b);
+    for (index_t b = 0; b < nblocks; ++b) dispatch([&] { run_block(b); });
   }
   for (std::size_t i = 0; i < best_d.size(); ++i) res.distances[i] = static_cast<float>(std::max(best_d[i], T(0)));
   return res;

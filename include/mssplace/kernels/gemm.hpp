@@ -6,16 +6,21 @@
 // of OpenBLAS) it calls cblas_?gemm; otherwise Eigen's GEMM on Map views.
 // Both share the one OpenMP pool: called outside a parallel region they use
 // all its threads, called inside one (a kernel parallel over batch items)
-// they run single-threaded in the calling thread. There, for float on an
-// AVX-512 build, our own kernel (kernels/sgemm_avx512.hpp) runs instead where
-// OpenBLAS has only its AVX2 kernels loaded (1.6-2x faster on the Winograd
-// conv's products) or where there is no OpenBLAS; gemm_kernel() picks by hand.
+// they run single-threaded in the calling thread. There, for float, our own
+// kernels run where OpenBLAS's loaded set would be weaker than the active path
+// (core/isa.hpp): kernels/sgemm_avx512.hpp on the avx512 path where OpenBLAS
+// has only its AVX2 kernels loaded (1.6-2x faster on the Winograd conv's
+// products) or no OpenBLAS, kernels/sgemm_avx2.hpp on the avx2 path without
+// OpenBLAS or where OpenBLAS runs AVX-512 (so that MSSPLACE_ISA=avx2 runs AVX2);
+// gemm_kernel() picks by hand (tests, benchmarks).
 #include <Eigen/Core>
 #include <type_traits>
 
+#include "mssplace/core/isa.hpp"
 #include "mssplace/core/parallel.hpp"
 #include "mssplace/core/shape.hpp"
 #include "mssplace/kernels/blas.hpp"
+#include "mssplace/kernels/sgemm_avx2.hpp"
 #include "mssplace/kernels/sgemm_avx512.hpp"
 
 #ifdef MSSPLACE_HAS_BLAS
@@ -25,24 +30,43 @@
 namespace mssplace::kernels {
 
 /// Which kernel single-threaded float GEMMs use: automatic (see above), always
-/// the library's (OpenBLAS / Eigen), or always our AVX-512 one (where compiled).
-enum class GemmKernel { automatic, library, avx512 };
+/// the library's (OpenBLAS / Eigen), or always one of ours (where the CPU runs it;
+/// else the library's).
+enum class GemmKernel { automatic, library, avx512, avx2 };
 inline GemmKernel& gemm_kernel() {
   static GemmKernel k = GemmKernel::automatic;
   return k;
 }
 
-/// True where single-threaded float GEMMs go to avx512::sgemm.
-inline bool use_avx512_sgemm() {
-#if defined(__AVX512F__)
-  if (gemm_kernel() != GemmKernel::automatic) return gemm_kernel() == GemmKernel::avx512;
-  // OpenBLAS's AVX-512 kernel sets are as fast; every other set it may load is not
-  static const bool weaker = !blas_has_avx512_kernels();
-  return weaker;
+/// The kernel single-threaded float GEMMs go to now.
+inline GemmKernel single_thread_sgemm() {
+#if MSSPLACE_X86_DISPATCH
+  const Isa cpu = cpu_isa();
+  switch (gemm_kernel()) {
+    case GemmKernel::library: return GemmKernel::library;
+    case GemmKernel::avx512: return cpu >= Isa::avx512 ? GemmKernel::avx512 : GemmKernel::library;
+    case GemmKernel::avx2: return cpu >= Isa::avx2 ? GemmKernel::avx2 : GemmKernel::library;
+    case GemmKernel::automatic: break;
+  }
+  // OpenBLAS's AVX-512 sets are as fast as ours; every other set it may load is not
+  static const bool blas_avx512 = blas_has_avx512_kernels();
+#ifdef MSSPLACE_HAS_BLAS
+  constexpr bool have_blas = true;
 #else
-  return false;
+  constexpr bool have_blas = false;
+#endif
+  switch (active_isa()) {
+    case Isa::avx512: return blas_avx512 ? GemmKernel::library : GemmKernel::avx512;
+    case Isa::avx2: return have_blas && !blas_avx512 ? GemmKernel::library : GemmKernel::avx2;
+    default: return GemmKernel::library;
+  }
+#else
+  return GemmKernel::library;
 #endif
 }
+
+/// True where single-threaded float GEMMs go to avx512::sgemm.
+inline bool use_avx512_sgemm() { return single_thread_sgemm() == GemmKernel::avx512; }
 
 template <class T>
 void gemm_eigen(bool ta, bool tb, index_t M, index_t N, index_t K, T alpha, const T* A, index_t lda, const T* B,
@@ -70,15 +94,19 @@ void gemm_eigen(bool ta, bool tb, index_t M, index_t N, index_t K, T alpha, cons
 }
 
 /// C = alpha op(A) op(B) + beta C on row-major storage with leading dimensions lda/ldb/ldc.
+/// noinline: a dispatch boundary of its own (core/dispatch.hpp's wrappers do not flatten it).
 template <class T>
-void gemm(bool ta, bool tb, index_t M, index_t N, index_t K, T alpha, const T* A, index_t lda, const T* B,
+[[gnu::noinline]] void gemm(bool ta, bool tb, index_t M, index_t N, index_t K, T alpha, const T* A, index_t lda, const T* B,
           index_t ldb, T beta, T* C, index_t ldc) {
   if (M == 0 || N == 0) return;
-#if defined(__AVX512F__)
+#if MSSPLACE_X86_DISPATCH
   if constexpr (std::is_same_v<T, float>) {
-    if ((in_parallel() || num_threads() == 1) && use_avx512_sgemm()) {
-      avx512::sgemm(ta, tb, M, N, K, alpha, A, lda, B, ldb, beta, C, ldc);
-      return;
+    if (in_parallel() || num_threads() == 1) {
+      switch (single_thread_sgemm()) {
+        case GemmKernel::avx512: avx512::sgemm(ta, tb, M, N, K, alpha, A, lda, B, ldb, beta, C, ldc); return;
+        case GemmKernel::avx2: avx2::sgemm(ta, tb, M, N, K, alpha, A, lda, B, ldb, beta, C, ldc); return;
+        default: break;
+      }
     }
   }
 #endif

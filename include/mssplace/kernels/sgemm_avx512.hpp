@@ -11,15 +11,18 @@
 // accumulated over the K-block (MR x 2 = 24 accumulators: enough independent
 // FMAs to cover their latency on two FMA pipes). Edges are zero-padded in the
 // packs and masked in the stores.
+// Every function carries MSSPLACE_TARGET_AVX512 (core/isa.hpp), so the kernel
+// is compiled into every x86-64 build and runs where active_isa() is avx512; in a
+// -march=native build on an AVX-512 CPU the attribute adds nothing.
 #include <algorithm>
 #include <cstring>
 
+#include "mssplace/core/isa.hpp"
 #include "mssplace/core/shape.hpp"
+#include "mssplace/kernels/sgemm_blocked.hpp"
 
-#if defined(__AVX512F__)
+#if MSSPLACE_X86_DISPATCH
 #include <immintrin.h>
-
-#include "mssplace/core/tensor.hpp"
 
 namespace mssplace::kernels::avx512 {
 
@@ -27,7 +30,7 @@ inline constexpr index_t MR = 12, NR = 32, KC = 384, MC = 240;  // A block of MC
 
 /// r[c] = column c of the 16 x 16 block whose rows are r[0..15] (unpack within
 /// 128-bit lanes to 4 x 4 blocks, then a 4 x 4 transpose of the lanes).
-inline void transpose16(__m512 (&r)[16]) {
+MSSPLACE_TARGET_AVX512 inline void transpose16(__m512 (&r)[16]) {
   __m512 t[16];
   for (int i = 0; i < 16; i += 4) {
     t[i] = _mm512_unpacklo_ps(r[i], r[i + 1]), t[i + 1] = _mm512_unpackhi_ps(r[i], r[i + 1]);
@@ -35,11 +38,13 @@ inline void transpose16(__m512 (&r)[16]) {
   }
   __m512 x[16];  // x[4i + c], lane L: rows 4i..4i+3 of column 4L + c
   for (int i = 0; i < 16; i += 4) {
-    auto d = [&](int q) { return _mm512_castps_pd(t[q]); };
-    x[i] = _mm512_castpd_ps(_mm512_unpacklo_pd(d(i), d(i + 2)));
-    x[i + 1] = _mm512_castpd_ps(_mm512_unpackhi_pd(d(i), d(i + 2)));
-    x[i + 2] = _mm512_castpd_ps(_mm512_unpacklo_pd(d(i + 1), d(i + 3)));
-    x[i + 3] = _mm512_castpd_ps(_mm512_unpackhi_pd(d(i + 1), d(i + 3)));
+    // (no lambda here: a lambda would not inherit the target attribute)
+    const __m512d d0 = _mm512_castps_pd(t[i]), d1 = _mm512_castps_pd(t[i + 1]), d2 = _mm512_castps_pd(t[i + 2]),
+                  d3 = _mm512_castps_pd(t[i + 3]);
+    x[i] = _mm512_castpd_ps(_mm512_unpacklo_pd(d0, d2));
+    x[i + 1] = _mm512_castpd_ps(_mm512_unpackhi_pd(d0, d2));
+    x[i + 2] = _mm512_castpd_ps(_mm512_unpacklo_pd(d1, d3));
+    x[i + 3] = _mm512_castpd_ps(_mm512_unpackhi_pd(d1, d3));
   }
   for (int c = 0; c < 4; ++c) {
     const __m512 p0 = _mm512_shuffle_f32x4(x[c], x[4 + c], 0x44), p1 = _mm512_shuffle_f32x4(x[c], x[4 + c], 0xEE);
@@ -50,11 +55,11 @@ inline void transpose16(__m512 (&r)[16]) {
   }
 }
 
-inline __mmask16 first_lanes(index_t n) { return n >= 16 ? __mmask16(0xFFFF) : __mmask16((1u << n) - 1); }
+MSSPLACE_TARGET_AVX512 inline __mmask16 first_lanes(index_t n) { return n >= 16 ? __mmask16(0xFFFF) : __mmask16((1u << n) - 1); }
 
 /// dst[k * stride + q] = src[q * lds + k] for q < rows (zero for rows <= q < width),
 /// k < kc: rows of a row-major matrix become k-major columns, 16 x 16 at a time.
-inline void pack_transposed(const float* src, index_t lds, index_t rows, index_t width, index_t kc, float* dst,
+MSSPLACE_TARGET_AVX512 inline void pack_transposed(const float* src, index_t lds, index_t rows, index_t width, index_t kc, float* dst,
                             index_t stride) {
   for (index_t k0 = 0; k0 < kc; k0 += 16) {
     const index_t kn = std::min<index_t>(16, kc - k0);
@@ -68,7 +73,7 @@ inline void pack_transposed(const float* src, index_t lds, index_t rows, index_t
 }
 
 /// Ap[s][k][r] = op(A)(s*MR + r, k0 + k) for k < kc, zero for rows past M.
-inline void pack_a(bool ta, index_t M, index_t k0, index_t kc, const float* A, index_t lda, float* Ap) {
+MSSPLACE_TARGET_AVX512 inline void pack_a(bool ta, index_t M, index_t k0, index_t kc, const float* A, index_t lda, float* Ap) {
   for (index_t i0 = 0; i0 < M; i0 += MR) {
     const index_t mr = std::min(MR, M - i0);
     float* dst = Ap + i0 * kc;
@@ -83,7 +88,7 @@ inline void pack_a(bool ta, index_t M, index_t k0, index_t kc, const float* A, i
 }
 
 /// Bp[k][j] = op(B)(k0 + k, j0 + j) for k < kc, j < 32, zero past N.
-inline void pack_b(bool tb, index_t N, index_t k0, index_t kc, index_t j0, const float* B, index_t ldb, float* Bp) {
+MSSPLACE_TARGET_AVX512 inline void pack_b(bool tb, index_t N, index_t k0, index_t kc, index_t j0, const float* B, index_t ldb, float* Bp) {
   const index_t nr = std::min(NR, N - j0);
   if (!tb) {  // rows of B: two (masked) vector copies per k
     const __mmask16 m0 = first_lanes(nr), m1 = nr > 16 ? first_lanes(nr - 16) : __mmask16(0);
@@ -103,7 +108,7 @@ inline void pack_b(bool tb, index_t N, index_t k0, index_t kc, index_t j0, const
 /// with NV = 2 registers per row (nr <= 32) or, for a narrow last strip, NV = 1
 /// (nr <= 16: half the FMAs; 12 chains still cover the FMA latency).
 template <int NV>
-[[gnu::noinline]] void micro_kernel(index_t kc, const float* Ap, const float* Bp, float* C, index_t ldc, index_t mr,
+[[gnu::noinline]] MSSPLACE_TARGET_AVX512 void micro_kernel(index_t kc, const float* Ap, const float* Bp, float* C, index_t ldc, index_t mr,
                                     index_t nr, float alpha, float beta) {
   __m512 acc[MR][NV];
 #pragma GCC unroll 12
@@ -134,40 +139,29 @@ template <int NV>
   }
 }
 
-/// C = alpha op(A) op(B) + beta C on one thread (see the file comment).
+/// The blocked driver's view of this kernel (kernels/sgemm_blocked.hpp).
+struct Kernel {
+  static constexpr index_t mr = MR, nr = NR, kc = KC, mc = MC;
+  static void pack_a(bool ta, index_t M, index_t k0, index_t kc, const float* A, index_t lda, float* Ap) {
+    avx512::pack_a(ta, M, k0, kc, A, lda, Ap);
+  }
+  static void pack_b(bool tb, index_t N, index_t k0, index_t kc, index_t j0, const float* B, index_t ldb, float* Bp) {
+    avx512::pack_b(tb, N, k0, kc, j0, B, ldb, Bp);
+  }
+  static void micro(index_t kc, const float* Ap, const float* Bp, float* C, index_t ldc, index_t mr, index_t nr,
+                    float alpha, float beta) {
+    if (nr > 16)
+      micro_kernel<2>(kc, Ap, Bp, C, ldc, mr, nr, alpha, beta);
+    else
+      micro_kernel<1>(kc, Ap, Bp, C, ldc, mr, nr, alpha, beta);
+  }
+};
+
+/// C = alpha op(A) op(B) + beta C on one thread (see the file comment); only
+/// where cpu_isa() is avx512.
 inline void sgemm(bool ta, bool tb, index_t M, index_t N, index_t K, float alpha, const float* A, index_t lda,
                   const float* B, index_t ldb, float beta, float* C, index_t ldc) {
-  if (M <= 0 || N <= 0) return;
-  if (K <= 0) {  // C = beta C
-    for (index_t i = 0; i < M; ++i)
-      for (index_t j = 0; j < N; ++j) C[i * ldc + j] = beta == 0.0f ? 0.0f : beta * C[i * ldc + j];
-    return;
-  }
-  const index_t mc = std::min(MC, (M + MR - 1) / MR * MR), kcmax = std::min(K, KC);
-  // Pool storage: no page faults per call (core/allocator.hpp).
-  Tensor<float> packs = Tensor<float>::empty(Shape{mc * kcmax + kcmax * NR});
-  float* Ap = packs.data();
-  float* Bp = Ap + mc * kcmax;
-  for (index_t k0 = 0; k0 < K; k0 += KC) {
-    const index_t kc = std::min(KC, K - k0);
-    const float b = k0 == 0 ? beta : 1.0f;  // later K-blocks accumulate onto the first's result
-    for (index_t m0 = 0; m0 < M; m0 += MC) {
-      const index_t mb = std::min(MC, M - m0);
-      pack_a(ta, mb, k0, kc, ta ? A + m0 : A + m0 * lda, lda, Ap);
-      for (index_t j0 = 0; j0 < N; j0 += NR) {
-        pack_b(tb, N, k0, kc, j0, B, ldb, Bp);  // again per A block: K x N x M / MC copies, << 2 M N K flops
-        const index_t nr = std::min(NR, N - j0);
-        for (index_t i0 = 0; i0 < mb; i0 += MR) {
-          float* c = C + (m0 + i0) * ldc + j0;
-          const index_t mr = std::min(MR, mb - i0);
-          if (nr > 16)
-            micro_kernel<2>(kc, Ap + i0 * kc, Bp, c, ldc, mr, nr, alpha, b);
-          else
-            micro_kernel<1>(kc, Ap + i0 * kc, Bp, c, ldc, mr, nr, alpha, b);
-        }
-      }
-    }
-  }
+  blocked_sgemm<Kernel>(ta, tb, M, N, K, alpha, A, lda, B, ldb, beta, C, ldc);
 }
 
 }  // namespace mssplace::kernels::avx512

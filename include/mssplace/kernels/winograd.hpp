@@ -28,6 +28,7 @@
 #include <type_traits>
 #include <vector>
 
+#include "mssplace/core/dispatch.hpp"
 #include "mssplace/core/parallel.hpp"
 #include "mssplace/core/tensor.hpp"
 #include "mssplace/kernels/gemm.hpp"
@@ -132,7 +133,7 @@ template <int m, class T>
 void weight_transform(const T* w, index_t O, index_t C, T* U) {
   constexpr int a = m + 2;
   const index_t OC = O * C;
-  parallel_for(0, O, [&](index_t o) {  // per output channel: the C filters of row o, lanes over c
+  parallel_for_isa(0, O, [&](index_t o) {  // per output channel: the C filters of row o, lanes over c
     T* buf = scratch<T>(static_cast<std::size_t>((9 + 3 * a) * C)).data();
     T* gt[9];      // gt[i*3+b][c] = w[o][c][i][b]
     T* r[3 * a];   // r[i*3+b] = (G g)[i][b]
@@ -162,7 +163,7 @@ void weight_transform_adjoint(const T* dU, index_t O, index_t C, T* dw) {
   constexpr int a = m + 2;
   constexpr index_t B = 256;  // (o, c) pairs per task
   const index_t OC = O * C;
-  parallel_for(0, (OC + B - 1) / B, [&](index_t blk) {
+  parallel_for_isa(0, (OC + B - 1) / B, [&](index_t blk) {
     const index_t p0 = blk * B, n = std::min(B, OC - p0);
     T* buf = scratch<T>(static_cast<std::size_t>((3 * a + 9) * B)).data();
     T *q[a][3], *t[9];  // q[i][b] = (dU G)[i][b]; t[r*3+b] = (G^T dU G)[r][b]
@@ -192,7 +193,7 @@ void input_transform(const T* x, const Geom& g, index_t r0, index_t r1, index_t 
   constexpr int a = m + 2;
   const index_t tx = g.tx(), ty = g.ty(), Wp = m * tx + 2, HW = g.H * g.W, CT = g.C * Tb;
   const index_t Pw = round_lanes(m * round_lanes(tx) + a);  // row pitch: room for full-width lanes
-  parallel_for(c0, c1, [&](index_t c) {
+  parallel_for_isa(c0, c1, [&](index_t c) {
     T* buf = scratch<T>(static_cast<std::size_t>(2 * a * Pw)).data();
     T *d[a], *R[a];  // d[k]: padded patch row k; R[i]: B^T over rows, every column
     for (int k = 0; k < a; ++k) d[k] = buf + k * Pw, R[k] = buf + (a + k) * Pw;
@@ -224,7 +225,7 @@ void input_transform_adjoint(const T* dV, const Geom& g, index_t r0, index_t r1,
                              index_t Tb) {
   constexpr int a = m + 2;
   const index_t tx = g.tx(), ty = g.ty(), Wp = m * tx + 2, HW = g.H * g.W, CT = g.C * Tb, tr = round_lanes(tx);
-  parallel_for(c0, c1, [&](index_t c) {
+  parallel_for_isa(c0, c1, [&](index_t c) {
     T* buf = scratch<T>(static_cast<std::size_t>((a * a + a) * tr + Wp)).data();
     T *Rr[a][a], *E[a], *Rw = buf + (a * a + a) * tr;  // Rr[p][k]: rows combined, per column index k
     for (int p = 0; p < a; ++p) {
@@ -262,7 +263,7 @@ void output_transform(const T* M, const Geom& g, index_t r0, index_t r1, index_t
                       bool accumulate, T* y, index_t Tb) {
   constexpr int a = m + 2;
   const index_t tx = g.tx(), ty = g.ty(), P = g.Ho * g.Wo, OT = g.O * Tb, tr = round_lanes(tx);
-  parallel_for(o0, o1, [&](index_t o) {
+  parallel_for_isa(o0, o1, [&](index_t o) {
     T* buf = scratch<T>(static_cast<std::size_t>((m * a + m) * tr)).data();
     T *S[m][a], *Y[m];  // S[i][k]: A^T over rows; Y[l]: output column l of each tile
     for (int i = 0; i < m; ++i) {
@@ -302,7 +303,7 @@ template <int m, class T>
 void grad_transform(const T* dy, const Geom& g, index_t r0, index_t r1, index_t o0, index_t o1, T* Mdy, index_t Tb) {
   constexpr int a = m + 2;
   const index_t tx = g.tx(), ty = g.ty(), P = g.Ho * g.Wo, OT = g.O * Tb, tr = round_lanes(tx);
-  parallel_for(o0, o1, [&](index_t o) {
+  parallel_for_isa(o0, o1, [&](index_t o) {
     T* buf = scratch<T>(static_cast<std::size_t>((m + m * a) * tr)).data();
     T *Ph[m], *Q[m][a];  // Ph[l]: column l of each tile of one dY row; Q[i][k]: A over columns
     for (int l = 0; l < m; ++l) {

@@ -13,6 +13,7 @@
 
 #include "mssplace/autograd/context.hpp"
 #include "mssplace/contracts/metric_learning.hpp"
+#include "mssplace/core/dispatch.hpp"
 #include "mssplace/core/parallel.hpp"
 #include "mssplace/loss/distance_kernel.hpp"
 
@@ -28,37 +29,18 @@ struct EuclideanDistance {
     Tensor<T> out = Tensor<T>::empty(Shape{b, b});
 #if MSSPLACE_VECTOR_EXT
     if constexpr (std::is_same_v<T, float>) {
-      // 4 x 4 blocks of distances on and above the diagonal, mirrored (so the
-      // matrix is bitwise symmetric); each block's 16 square roots in one vector.
-      // Rows past b repeat row b - 1 and their results are dropped.
-      const index_t d = x.dim(1), nb = (b + 3) / 4;
-      const float* xp = x.data();
-      float* o = out.data();
-      auto row = [&](index_t i) { return xp + std::min(i, b - 1) * d; };
-      auto block_row = [&](index_t bi) {
-        const index_t i0 = 4 * bi;
-        const float* a[4] = {row(i0), row(i0 + 1), row(i0 + 2), row(i0 + 3)};
-        for (index_t j0 = i0; j0 < b; j0 += 4) {
-          const float* c[4] = {row(j0), row(j0 + 1), row(j0 + 2), row(j0 + 3)};
-          float s[16];
-          detail::squared_distances_4x4(a, c, d, s);
-          detail::sqrt_in_place(s, 16);
-          if (j0 != i0 && j0 + 4 <= b) {  // a whole block off the diagonal: four rows and their mirror
-            detail::store_4x4_and_transpose(s, o + i0 * b + j0, o + j0 * b + i0, b);
-            continue;
-          }
-          for (index_t r = 0; r < 4 && i0 + r < b; ++r)
-            for (index_t q = std::max<index_t>(0, i0 + r - j0); q < 4 && j0 + q < b; ++q)
-              o[(i0 + r) * b + j0 + q] = o[(j0 + q) * b + i0 + r] = s[4 * r + q];
-        }
-      };
-      // Block rows r and nb-1-r go to the same task so the triangle splits evenly;
-      // threads from b ~ 60 as the Eigen loop below (at b = 16 the whole matrix is ~1.5 us).
-      parallel_for(0, (nb + 1) / 2, [&](index_t r) {
-        block_row(r);
-        if (nb - 1 - r != r) block_row(nb - 1 - r);
-      }, 8);
-      return out;
+      if (active_isa() == Isa::avx512) {
+        // Block rows r and nb-1-r go to the same task so the triangle splits evenly;
+        // threads from b ~ 60 as the Eigen loop below (at b = 16 the whole matrix is ~1.5 us).
+        const index_t d = x.dim(1), nb = (b + 3) / 4;
+        const float* xp = x.data();
+        float* o = out.data();
+        parallel_for(0, (nb + 1) / 2, [&](index_t r) {
+          detail::distance_block_row(xp, b, d, r, o);
+          if (nb - 1 - r != r) detail::distance_block_row(xp, b, d, nb - 1 - r, o);
+        }, 8);
+        return out;
+      }
     }
 #endif
     const auto m = x.matrix();
@@ -68,7 +50,7 @@ struct EuclideanDistance {
       out[i * b + i] = (m.row(i) - m.row(i)).norm();  // 0, or NaN for a non-finite row
       for (index_t j = i + 1; j < b; ++j) out[i * b + j] = out[j * b + i] = (m.row(i) - m.row(j)).norm();
     };
-    parallel_for(0, (b + 1) / 2, [&](index_t r) {
+    parallel_for_isa(0, (b + 1) / 2, [&](index_t r) {
       row(r);
       if (b - 1 - r != r) row(b - 1 - r);
     }, 32);
@@ -124,26 +106,11 @@ struct EuclideanDistance {
       const auto row = static_cast<index_t>(r);
 #if MSSPLACE_VECTOR_EXT
       if constexpr (std::is_same_v<T, float>) {
-        const index_t dim = x.dim(1);
-        float* gr = gx.data() + row * dim;
-        const float* xr = x.data() + row * dim;
-        // 64 columns in 4 registers across the row's pairs: 4 independent add chains,
-        // one load and store of the gradient per 16 columns.
-        auto columns = [&](index_t e0, auto chunks, index_t n) {
-          simd::f32x16 acc[chunks], xe[chunks];
-          for (int c = 0; c < chunks; ++c)
-            acc[c] = simd::load(gr + e0 + 16 * c, n), xe[c] = simd::load(xr + e0 + 16 * c, n);
-          for (auto* p = lo; p != hi; ++p) {
-            const float* xo = x.data() + p->first * dim + e0;
-            for (int c = 0; c < chunks; ++c) acc[c] += p->second * (xe[c] - simd::load(xo + 16 * c, n));
-          }
-          for (int c = 0; c < chunks; ++c)
-            std::memcpy(gr + e0 + 16 * c, &acc[c], static_cast<std::size_t>(n) * sizeof(float));
-        };
-        index_t e0 = 0;
-        for (; e0 + 64 <= dim; e0 += 64) columns(e0, std::integral_constant<int, 4>{}, 16);
-        for (; e0 < dim; e0 += 16) columns(e0, std::integral_constant<int, 1>{}, std::min<index_t>(16, dim - e0));
-        continue;
+        if (active_isa() == Isa::avx512) {
+          const index_t dim = x.dim(1);
+          detail::gather_row(gx.data() + row * dim, x.data() + row * dim, x.data(), dim, lo, hi);
+          continue;
+        }
       }
 #endif
       auto gm = gx.matrix();
@@ -159,21 +126,10 @@ struct EuclideanDistance {
                             Tensor<T>& out) {
 #if MSSPLACE_VECTOR_EXT
     if constexpr (std::is_same_v<T, float>) {
-      const index_t k = out.numel(), d = x.dim(1);
-      const float* xp = x.data();
-      for (index_t t0 = 0; t0 < k; t0 += 16) {
-        const float* a[16];
-        const float* b[16];
-        for (index_t p = 0; p < 16; ++p) {
-          const auto t = static_cast<std::size_t>(std::min(t0 + p, k - 1));  // past k: repeat, dropped
-          a[p] = xp + i[t] * d;
-          b[p] = xp + j[t] * d;
-        }
-        float s[16];
-        detail::squared_distances_16(a, b, d, s);
-        for (index_t p = 0; p < 16 && t0 + p < k; ++p) out[t0 + p] = std::sqrt(s[p]);
+      if (active_isa() == Isa::avx512) {
+        detail::pair_distances(x.data(), x.dim(1), i.data(), j.data(), out.numel(), out.data());
+        return;
       }
-      return;
     }
 #endif
     const auto m = x.matrix();

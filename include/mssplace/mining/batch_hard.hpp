@@ -84,50 +84,59 @@ struct BatchHardMiner {
     return r;
   }
 
-  /// The same picks, 16 columns at a time for float rows without NaN: each lane
-  /// keeps its best value and the first index reaching it; the row's pick is
-  /// the best over lanes and, among lanes that reach it, the lowest index.
+  /// The same picks, 16 columns at a time for float rows without NaN (on the
+  /// avx512 path; core/simd.hpp).
   template <class T>
   static RowPick<T> pick(const T* d, const unsigned char* pos, const unsigned char* neg, index_t n) {
 #if MSSPLACE_VECTOR_EXT
     if constexpr (std::is_same_v<T, float>) {
-      using namespace simd;
-      const float inf = std::numeric_limits<float>::infinity();
-      f32x16 bp = f32x16{} - inf, bn = f32x16{} + inf;
-      i32x16 ip{}, iq{}, any_p{}, any_n{}, nan{};
-      i32x16 idx = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15};
-      index_t j = 0;
-      for (; j + 16 <= n; j += 16, idx += 16) {
-        const f32x16 v = load(d + j);
-        const i32x16 mp = load_flags(pos + j), mn = load_flags(neg + j);
-        const f32x16 vp = mp ? v : f32x16{}, vn = mn ? v : f32x16{} + inf;
-        const i32x16 up = vp > bp, un = vn < bn;
-        bp = up ? vp : bp, ip = up ? idx : ip;
-        bn = un ? vn : bn, iq = un ? idx : iq;
-        any_p |= mp, any_n |= mn, nan |= v != v;
+      if (active_isa() == Isa::avx512) {
+        RowPick<T> r;
+        if (pick16(d, pos, neg, n, r)) return r;
       }
-      auto max = [](auto x, auto y) { return x > y ? x : y; };
-      auto min = [](auto x, auto y) { return x < y ? x : y; };
-      constexpr int none = std::numeric_limits<int>::max();
-      RowPick<T> r;
-      r.best_p = reduce(bp, max), r.best_n = reduce(bn, min);
-      // lanes that never improved on -inf / +inf hold index 0, as the scalar loop's start
-      r.p = reduce(bp == r.best_p ? ip : none, min), r.q = reduce(bn == r.best_n ? iq : none, min);
-      auto any = [](auto x, auto y) { return x | y; };
-      r.has_p = reduce(any_p, any) != 0, r.has_n = reduce(any_n, any) != 0;
-      bool has_nan = reduce(nan, any) != 0;
-      for (; j < n; ++j) {  // the last n % 16 columns, in order
-        const float vp = pos[j] ? d[j] : 0.0f, vn = neg[j] ? d[j] : inf;
-        has_nan = has_nan || d[j] != d[j];
-        if (vp > r.best_p) r.best_p = vp, r.p = j;
-        if (vn < r.best_n) r.best_n = vn, r.q = j;
-        r.has_p = r.has_p || pos[j], r.has_n = r.has_n || neg[j];
-      }
-      if (!has_nan) return r;
     }
 #endif
     return pick_scalar(d, pos, neg, n);
   }
+
+#if MSSPLACE_VECTOR_EXT
+  /// Each lane keeps its best value and the first index reaching it; the row's
+  /// pick is the best over lanes and, among lanes that reach it, the lowest
+  /// index. False where the row holds a NaN (the scalar loop decides then).
+  MSSPLACE_TARGET_AVX512 static bool pick16(const float* d, const unsigned char* pos, const unsigned char* neg,
+                                            index_t n, RowPick<float>& r) {
+    using namespace simd;
+    const float inf = std::numeric_limits<float>::infinity();
+    f32x16 bp = f32x16{} - inf, bn = f32x16{} + inf;
+    i32x16 ip{}, iq{}, any_p{}, any_n{}, nan{};
+    i32x16 idx = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15};
+    index_t j = 0;
+    for (; j + 16 <= n; j += 16, idx += 16) {
+      const f32x16 v = load(d + j);
+      const i32x16 mp = load_flags(pos + j), mn = load_flags(neg + j);
+      const f32x16 vp = mp ? v : f32x16{}, vn = mn ? v : f32x16{} + inf;
+      const i32x16 up = vp > bp, un = vn < bn;
+      bp = up ? vp : bp, ip = up ? idx : ip;
+      bn = un ? vn : bn, iq = un ? idx : iq;
+      any_p |= mp, any_n |= mn, nan |= v != v;
+    }
+    constexpr int none = std::numeric_limits<int>::max();
+    const i32x16 nones = i32x16{} + none;
+    r.best_p = reduce_max(bp), r.best_n = reduce_min(bn);
+    // lanes that never improved on -inf / +inf hold index 0, as the scalar loop's start
+    r.p = reduce_min(bp == r.best_p ? ip : nones), r.q = reduce_min(bn == r.best_n ? iq : nones);
+    r.has_p = reduce_or(any_p) != 0, r.has_n = reduce_or(any_n) != 0;
+    bool has_nan = reduce_or(nan) != 0;
+    for (; j < n; ++j) {  // the last n % 16 columns, in order
+      const float vp = pos[j] ? d[j] : 0.0f, vn = neg[j] ? d[j] : inf;
+      has_nan = has_nan || d[j] != d[j];
+      if (vp > r.best_p) r.best_p = vp, r.p = j;
+      if (vn < r.best_n) r.best_n = vn, r.q = j;
+      r.has_p = r.has_p || pos[j], r.has_n = r.has_n || neg[j];
+    }
+    return !has_nan;
+  }
+#endif
 };
 
 static_assert(check_miner<BatchHardMiner>());

@@ -7,6 +7,7 @@
 #include <unsupported/Eigen/SpecialFunctions>  // vectorised erf (Eigen's float erf is a rational approximation)
 
 #include "mssplace/autograd/context.hpp"
+#include "mssplace/core/dispatch.hpp"
 #include "mssplace/core/parallel.hpp"
 
 namespace mssplace::ops {
@@ -16,7 +17,7 @@ namespace detail {
 template <class F>
 void pointwise_chunks(index_t n, F&& f) {
   constexpr index_t chunk = 1 << 14;
-  parallel_for(0, (n + chunk - 1) / chunk, [&](index_t c) { f(c * chunk, std::min(n, (c + 1) * chunk)); });
+  parallel_for_isa(0, (n + chunk - 1) / chunk, [&](index_t c) { f(c * chunk, std::min(n, (c + 1) * chunk)); });
 }
 template <class T>
 using ConstChunk = Eigen::Map<const Eigen::Array<T, Eigen::Dynamic, 1>>;  // unaligned slice [lo, hi)

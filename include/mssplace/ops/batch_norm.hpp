@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "mssplace/autograd/context.hpp"
+#include "mssplace/core/dispatch.hpp"
 #include "mssplace/core/parallel.hpp"
 
 namespace mssplace::ops {
@@ -48,7 +49,7 @@ void shifted_sums(const T* x, index_t n, T K, double* a) {
 template <class F>
 std::vector<double> bn_reduce(const BnGeom& g, F&& f) {
   std::vector<double> acc(static_cast<std::size_t>(2 * g.C), 0.0);
-  parallel_for(0, g.C, [&](index_t c) {
+  parallel_for_isa(0, g.C, [&](index_t c) {
     for (index_t n = 0; n < g.N; ++n) f(c, (n * g.C + c) * g.S, g.S, &acc[static_cast<std::size_t>(2 * c)]);
   });
   return acc;
@@ -62,7 +63,7 @@ template <class F>
 std::vector<double> bn_row_reduce(const BnGeom& g, F&& f) {
   const auto C = static_cast<std::size_t>(g.C);
   std::vector<std::vector<double>> part(static_cast<std::size_t>(std::max(1, num_threads())));
-  const int nt = parallel_chunks(g.N, [&](int t, index_t lo, index_t hi) {
+  const int nt = parallel_chunks_isa(g.N, [&](int t, index_t lo, index_t hi) {
     auto& a = part[static_cast<std::size_t>(t)];
     a.assign(2 * C, 0.0);
     for (index_t n = lo; n < hi; ++n) f(n, a.data(), a.data() + C);
@@ -78,7 +79,7 @@ std::vector<double> bn_row_reduce(const BnGeom& g, F&& f) {
 /// [N, C]: runs f(row) for every row, in parallel.
 template <class F>
 void bn_row_apply(const BnGeom& g, F&& f) {
-  parallel_chunks(g.N, [&](int, index_t lo, index_t hi) {
+  parallel_chunks_isa(g.N, [&](int, index_t lo, index_t hi) {
     for (index_t n = lo; n < hi; ++n) f(n);
   }, 2048);
 }
@@ -86,7 +87,7 @@ void bn_row_apply(const BnGeom& g, F&& f) {
 /// [N, C, S] with S > 1: runs f(c, offset, len) over every contiguous run of every channel, in parallel.
 template <class F>
 void bn_apply(const BnGeom& g, F&& f) {
-  parallel_for(0, g.N * g.C, [&](index_t nc) { f(nc % g.C, nc * g.S, g.S); });
+  parallel_for_isa(0, g.N * g.C, [&](index_t nc) { f(nc % g.C, nc * g.S, g.S); });
 }
 
 }  // namespace detail

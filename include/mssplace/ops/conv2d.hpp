@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "mssplace/autograd/context.hpp"
+#include "mssplace/core/dispatch.hpp"
 #include "mssplace/core/parallel.hpp"
 #include "mssplace/kernels/gemm.hpp"
 #include "mssplace/kernels/winograd.hpp"
@@ -127,7 +128,7 @@ template <class F>
 int for_batch_items(index_t N, F&& f) {
   const int per = conv_items_per_thread();
   if (per > 0 && !in_parallel() && num_threads() > 1 && N >= index_t(per) * num_threads())
-    return parallel_chunks(N, f, per);
+    return parallel_chunks_isa(N, f, per);
   f(0, index_t{0}, N);
   return 1;
 }

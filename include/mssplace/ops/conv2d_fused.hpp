@@ -10,6 +10,7 @@
 #include <cmath>
 #include <type_traits>
 
+#include "mssplace/core/dispatch.hpp"
 #include "mssplace/ops/conv2d.hpp"
 
 namespace mssplace::ops {
@@ -44,7 +45,7 @@ Var<T> conv2d_bn_eval(Context<T>& ctx, const Var<T>& x, const Tensor<T>& w, cons
   const T* r = residual ? residual->value().data() : nullptr;
   T* p = yv.data();
   const index_t n = yv.numel(), chunk = 1 << 14;
-  parallel_for(0, (n + chunk - 1) / chunk, [&](index_t b) {
+  parallel_for_isa(0, (n + chunk - 1) / chunk, [&](index_t b) {
     const index_t lo = b * chunk, hi = std::min(n, lo + chunk);
     if (r && relu)
       for (index_t i = lo; i < hi; ++i) p[i] = std::max(T(0), p[i] + r[i]);

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "mssplace/autograd/context.hpp"
+#include "mssplace/core/dispatch.hpp"
 #include "mssplace/core/parallel.hpp"
 
 namespace mssplace::ops {
@@ -23,7 +24,7 @@ void axpy(Tensor<T>& y, const Tensor<T>& x, T s) {
   constexpr index_t chunk = 1 << 16;
   T* yp = y.data();
   const T* xp = x.data();
-  parallel_for(0, (n + chunk - 1) / chunk, [&](index_t c) {
+  parallel_for_isa(0, (n + chunk - 1) / chunk, [&](index_t c) {
     const index_t lo = c * chunk, hi = std::min(n, lo + chunk);
     for (index_t i = lo; i < hi; ++i) yp[i] += s * xp[i];
   });
@@ -36,7 +37,7 @@ Tensor<T> add_scaled(const Tensor<T>& a, const Tensor<T>& b, T s) {
   constexpr index_t chunk = 1 << 16;
   T* op = out.data();
   const T *ap = a.data(), *bp = b.data();
-  parallel_for(0, (n + chunk - 1) / chunk, [&](index_t c) {
+  parallel_for_isa(0, (n + chunk - 1) / chunk, [&](index_t c) {
     for (index_t i = c * chunk, e = std::min(n, i + chunk); i < e; ++i) op[i] = ap[i] + s * bp[i];
   });
   return out;

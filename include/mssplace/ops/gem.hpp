@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "mssplace/autograd/context.hpp"
+#include "mssplace/core/dispatch.hpp"
 #include "mssplace/core/parallel.hpp"
 
 namespace mssplace::ops {
@@ -57,7 +58,7 @@ Var<T> gem_rows(const char* op, const Var<T>& x, const Var<T>& p, double eps, in
   T* yp = out.data();
   T* sp = sv.data();
   const index_t min_par = rows * m >= (1 << 14) ? 2 : rows + 1;
-  parallel_for(0, rows, [&](index_t r) {
+  parallel_for_isa(0, rows, [&](index_t r) {
     const ConstRowArray<T> xr(xp + r * m, m);
     const T s = (pv * xr.max(e).log()).exp().sum() / T(m);
     sp[r] = s;
@@ -71,7 +72,7 @@ Var<T> gem_rows(const char* op, const Var<T>& x, const Var<T>& p, double eps, in
     Tensor<T>* gp = c.grad_sink(p);
     std::vector<T> dp_rows(gp ? static_cast<std::size_t>(rows) : 0);
     const T* xp = xv.data();
-    parallel_for(0, rows, [&](index_t r) {
+    parallel_for_isa(0, rows, [&](index_t r) {
       const T s = sv[r], y = yv[r], gr = g[r];
       const ConstRowArray<T> xr(xp + r * m, m);
       const Eigen::Array<T, Eigen::Dynamic, 1> lx = xr.max(e).log();

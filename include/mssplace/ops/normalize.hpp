@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "mssplace/autograd/context.hpp"
+#include "mssplace/core/dispatch.hpp"
 #include "mssplace/core/parallel.hpp"
 #include "mssplace/ops/shape.hpp"
 
@@ -28,7 +29,7 @@ Var<T> l2_normalize(const Var<T>& x, int dim = 1, double eps = 1e-12) {
   T* yp = out.data();
   T* dp = denom.data();
   const index_t min_par = outer * n * inner >= (1 << 14) ? 2 : outer + 1;
-  parallel_for(0, outer, [&](index_t o) {
+  parallel_for_isa(0, outer, [&](index_t o) {
     for (index_t i = 0; i < inner; ++i) {
       const T* xl = xp + o * n * inner + i;
       double ss = 0;
@@ -50,7 +51,7 @@ Var<T> l2_normalize(const Var<T>& x, int dim = 1, double eps = 1e-12) {
     const T* gp = g.data();
     const T* rp = denom.data();
     T* op = gx->data();
-    parallel_for(0, outer, [&](index_t o) {
+    parallel_for_isa(0, outer, [&](index_t o) {
       for (index_t i = 0; i < inner; ++i) {
         const index_t base = o * n * inner + i;
         const T signed_r = rp[o * inner + i], r = std::abs(signed_r);

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "mssplace/autograd/context.hpp"
+#include "mssplace/core/dispatch.hpp"
 #include "mssplace/core/parallel.hpp"
 
 namespace mssplace::ops {
@@ -50,7 +51,7 @@ Var<T> max_pool2d(const Var<T>& x, Pool2dOptions o = {}) {
   // row) then a vertical pass over rows, both with branch-free selects; the
   // first maximum in row-major window order is the first row's first column
   // that reaches the max, which is what the strict '>' in both passes keeps.
-  parallel_for(0, N * C, [&](index_t plane) {
+  parallel_for_isa(0, N * C, [&](index_t plane) {
     thread_local std::vector<T> hval;
     thread_local std::vector<std::int32_t> hcol, rowidx;
     hval.resize(static_cast<std::size_t>(H * Wo));
@@ -111,7 +112,7 @@ Var<T> max_pool2d(const Var<T>& x, Pool2dOptions o = {}) {
     const T* gp = g.data();
     T* dp = gx->data();
     const bool fresh = gx.fresh;
-    parallel_for(0, planes, [&](index_t plane) {
+    parallel_for_isa(0, planes, [&](index_t plane) {
       T* dc = dp + plane * H * W;
       if (fresh) std::fill(dc, dc + H * W, T(0));  // zero the plane just before scattering into it
       const index_t o0 = plane * Ho * Wo;

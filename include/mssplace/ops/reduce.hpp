@@ -3,6 +3,7 @@
 // torch.mean(x, dim)): [.., n, ..] -> [..] without that dimension. Full
 // reductions to a scalar are sum_all / mean_all in elementwise.hpp.
 #include "mssplace/autograd/context.hpp"
+#include "mssplace/core/dispatch.hpp"
 #include "mssplace/core/parallel.hpp"
 #include "mssplace/ops/shape.hpp"
 
@@ -21,7 +22,7 @@ Tensor<T> reduce_dim(const char* op, const Var<T>& x, int dim, bool mean, AxisSp
   T* op_ = out.data();
   const index_t n = ax.n, inner = ax.inner;
   const T scale = mean ? T(1) / T(n) : T(1);
-  parallel_for(0, ax.outer, [&](index_t o) {
+  parallel_for_isa(0, ax.outer, [&](index_t o) {
     T* dst = op_ + o * inner;
     for (index_t k = 0; k < n; ++k) {
       const T* src = xp + (o * n + k) * inner;
@@ -37,7 +38,7 @@ void reduce_dim_backward(Tensor<T>& gx, const Tensor<T>& g, const AxisSplit& ax,
   const index_t n = ax.n, inner = ax.inner;
   T* dp = gx.data();
   const T* gp = g.data();
-  parallel_for(0, ax.outer, [&](index_t o) {
+  parallel_for_isa(0, ax.outer, [&](index_t o) {
     for (index_t k = 0; k < n; ++k) {
       T* dst = dp + (o * n + k) * inner;
       const T* src = gp + o * inner;

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "mssplace/autograd/context.hpp"
+#include "mssplace/core/dispatch.hpp"
 #include "mssplace/core/parallel.hpp"
 
 namespace mssplace::ops {
@@ -42,7 +43,7 @@ template <class T>
 void copy_blocks(const T* src, index_t src_stride, index_t src_off, T* dst, index_t dst_stride, index_t dst_off,
                  index_t block, index_t outer, bool accumulate) {
   if (block == 0) return;
-  parallel_for(
+  parallel_for_isa(
       0, outer,
       [&](index_t o) {
         const T* sp = src + o * src_stride + src_off;
@@ -211,7 +212,7 @@ Var<T> transpose(const Var<T>& x, int d0, int d1) {
     constexpr index_t ts = 32;
     const index_t tiles = (n0 + ts - 1) / ts;
     const index_t min_par = A * n0 * B * n1 * C >= (1 << 15) ? 2 : A * B * tiles + 1;
-    parallel_for(0, A * B * tiles, [&](index_t job) {
+    parallel_for_isa(0, A * B * tiles, [&](index_t job) {
       const index_t it = job % tiles, bb = (job / tiles) % B, aa = job / (tiles * B);
       const index_t i_hi = std::min(n0, (it + 1) * ts);
       const index_t xs = C, ys = B * n0 * C;  // steps of j in x and in out

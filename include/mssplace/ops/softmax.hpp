@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "mssplace/autograd/context.hpp"
+#include "mssplace/core/dispatch.hpp"
 #include "mssplace/core/parallel.hpp"
 #include "mssplace/ops/shape.hpp"
 
@@ -29,7 +30,7 @@ Var<T> softmax(const Var<T>& x, int dim = -1) {
   using A = Eigen::Map<Eigen::Array<T, Eigen::Dynamic, 1>>;
   // Block o is [n, inner]: row k = the inner-vector (o, k, :). Rows are processed as vectors,
   // so inner = 1 (the softmax over a contiguous last dim) and inner > 1 share one code path.
-  parallel_for(0, outer, [&](index_t o) {
+  parallel_for_isa(0, outer, [&](index_t o) {
     const T* xb = xp + o * n * inner;
     T* yb = yp + o * n * inner;
     if (inner == 1) {
@@ -57,7 +58,7 @@ Var<T> softmax(const Var<T>& x, int dim = -1) {
       const T* yp = yv.data();
       const T* gp = g.data();
       T* dp = gx->data();
-      parallel_for(0, outer, [&](index_t o) {
+      parallel_for_isa(0, outer, [&](index_t o) {
         const index_t base = o * n * inner;
         if (inner == 1) {
           const CA ya(yp + base, n), ga(gp + base, n);

@@ -12,6 +12,7 @@
 #include <string_view>
 #include <vector>
 
+#include "mssplace/core/dispatch.hpp"
 #include "mssplace/core/error.hpp"
 #include "mssplace/core/parallel.hpp"
 #include "mssplace/optim/param_list.hpp"
@@ -59,7 +60,7 @@ class Adam {
       const T* g = p.grad.data();
       const index_t n = p.value.numel();
       constexpr index_t chunk = 1 << 15;
-      parallel_for(0, (n + chunk - 1) / chunk, [&](index_t c) {
+      parallel_for_isa(0, (n + chunk - 1) / chunk, [&](index_t c) {
         const index_t lo = c * chunk, len = std::min(chunk, n - lo);
         using A = Eigen::Map<Eigen::Array<T, Eigen::Dynamic, 1>>;
         A wa(w + lo, len), ma(m + lo, len), va(v + lo, len);

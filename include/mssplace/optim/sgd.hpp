@@ -10,6 +10,7 @@
 #include <string_view>
 #include <vector>
 
+#include "mssplace/core/dispatch.hpp"
 #include "mssplace/core/error.hpp"
 #include "mssplace/core/parallel.hpp"
 #include "mssplace/optim/param_list.hpp"
@@ -50,7 +51,7 @@ class SGD {
       T* buf = mom != T(0) ? momentum_buffer_[i].data() : nullptr;
       const bool first = step_ == 1;  // torch: buf = d when the buffer is created
       constexpr index_t chunk = 1 << 15;
-      parallel_for(0, (n + chunk - 1) / chunk, [&](index_t c) {
+      parallel_for_isa(0, (n + chunk - 1) / chunk, [&](index_t c) {
         const index_t lo = c * chunk, hi = std::min(n, lo + chunk);
         for (index_t j = lo; j < hi; ++j) {
           T d = g[j] + wd * w[j];

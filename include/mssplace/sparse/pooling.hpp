@@ -7,6 +7,7 @@
 #include <cmath>
 #include <vector>
 
+#include "mssplace/core/dispatch.hpp"
 #include "mssplace/core/parallel.hpp"
 #include "mssplace/ops/gem.hpp"
 #include "mssplace/sparse/sparse_tensor.hpp"
@@ -51,7 +52,7 @@ Var<T> global_avg_pool(const SparseTensor<D, T>& x) {
   return x.context().record("sparse_global_avg_pool", std::move(out), {f}, [f, mp, n, C](Context<T>& c, const Tensor<T>& g) {
     if (auto* gx = c.grad_sink(f)) {
       T* DX = gx->data();
-      parallel_for(0, mp->size(), [&](index_t r) {
+      parallel_for_isa(0, mp->size(), [&](index_t r) {
         const index_t b = mp->batch_of(r);
         const T inv = T(1.0 / double(n[static_cast<std::size_t>(b)]));
         for (index_t j = 0; j < C; ++j) DX[r * C + j] += g[b * C + j] * inv;
@@ -71,7 +72,7 @@ SparseTensor<D, T> broadcast_mul(const SparseTensor<D, T>& x, const Var<T>& s) {
   Tensor<T> out = Tensor<T>::empty(xv.shape());
   const T *X = xv.data(), *S = sv.data();
   T* Y = out.data();
-  parallel_for(0, mp->size(), [&](index_t r) {
+  parallel_for_isa(0, mp->size(), [&](index_t r) {
     const T* sb = S + index_t(mp->batch_of(r)) * C;
     for (index_t j = 0; j < C; ++j) Y[r * C + j] = X[r * C + j] * sb[j];
   }, 4096);
@@ -81,7 +82,7 @@ SparseTensor<D, T> broadcast_mul(const SparseTensor<D, T>& x, const Var<T>& s) {
     const T *X = xv.data(), *S = sv.data(), *G = g.data();
     if (auto* gx = c.grad_sink(f)) {
       T* DX = gx->data();
-      parallel_for(0, mp->size(), [&](index_t r) {
+      parallel_for_isa(0, mp->size(), [&](index_t r) {
         const T* sb = S + index_t(mp->batch_of(r)) * C;
         for (index_t j = 0; j < C; ++j) DX[r * C + j] += G[r * C + j] * sb[j];
       }, 4096);
@@ -112,7 +113,7 @@ Var<T> gem(const SparseTensor<D, T>& x, const Var<T>& p, double eps = 1e-6) {
   const Tensor<T> xv = x.feats.value();
   // y = exp(p ln c), vectorised over chunks of rows; ln c is kept for the backward.
   Tensor<T> lnc = Tensor<T>::empty(xv.shape()), y = Tensor<T>::empty(xv.shape());
-  parallel_chunks(N * C, [&](int, std::int64_t lo, std::int64_t hi) {
+  parallel_chunks_isa(N * C, [&](int, std::int64_t lo, std::int64_t hi) {
     const index_t len = hi - lo;
     Eigen::Map<const Eigen::Array<T, Eigen::Dynamic, 1>> xa(xv.data() + lo, len);
     Eigen::Map<Eigen::Array<T, Eigen::Dynamic, 1>> la(lnc.data() + lo, len), ya(y.data() + lo, len);
@@ -141,7 +142,7 @@ Var<T> gem(const SparseTensor<D, T>& x, const Var<T>& p, double eps = 1e-6) {
       }
     if (auto* gx = c.grad_sink(f)) {
       T* DX = gx->data();
-      parallel_for(0, mp->size(), [&](index_t r) {
+      parallel_for_isa(0, mp->size(), [&](index_t r) {
         const double* cb = coef.data() + index_t(mp->batch_of(r)) * C;
         for (index_t j = 0; j < C; ++j) {
           const index_t i = r * C + j;

@@ -19,6 +19,7 @@
 #include <numeric>
 #include <vector>
 
+#include "mssplace/core/dispatch.hpp"
 #include "mssplace/core/parallel.hpp"
 #include "mssplace/kernels/gemm.hpp"
 #include "mssplace/sparse/sparse_tensor.hpp"
@@ -100,7 +101,7 @@ void conv_accumulate(const KernelMap& km, const T* X, index_t cx, const T* W, bo
     const T* Wk = W + index_t(k) * cx * cy;
     const std::int32_t* src = backward ? km.out(k) : km.in(k);
     const std::int32_t* dst = backward ? km.in(k) : km.out(k);
-    parallel_chunks(km.pairs(k), [&](int, std::int64_t lo, std::int64_t hi) {
+    parallel_chunks_isa(km.pairs(k), [&](int, std::int64_t lo, std::int64_t hi) {
       static thread_local std::vector<T> scratch;  // reused across calls: no page faults
       gemm_pairs(X, cx, Wk, backward, cy, Y, src + lo, dst + lo, hi - lo, scratch);
     }, min_rows);
@@ -115,7 +116,7 @@ void conv_weight_grad(const KernelMap& km, const T* X, index_t cin, const T* G, 
                          dW + index_t(km.identity_k) * cin * cout, cout);
   const int nb = conv_bins(km, cin, cout);
   const auto bins = balance(km, nb);
-  parallel_chunks(nb, [&](int, std::int64_t lo, std::int64_t hi) {
+  parallel_chunks_isa(nb, [&](int, std::int64_t lo, std::int64_t hi) {
     static thread_local std::vector<T> scratch;  // reused across calls: no page faults
     for (std::int64_t b = lo; b < hi; ++b)
       for (int k : bins[static_cast<std::size_t>(b)]) {

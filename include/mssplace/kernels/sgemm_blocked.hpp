@@ -1,0 +1,48 @@
+#pragma once
+// The blocked single-threaded SGEMM loop shared by the AVX-512 and AVX2 kernels
+// (kernels/sgemm_avx512.hpp, kernels/sgemm_avx2.hpp), as BLIS blocks on one core:
+// for each K-block of KC, each MC-row block of op(A) is packed into mr-row strips,
+// each nr-column strip of op(B) is packed k-major, and the kernel's mr x nr
+// register tile of C accumulates one strip pair. A Kernel provides the sizes
+// mr, nr, kc, mc and pack_a, pack_b, micro (which carry the target attribute:
+// this loop only calls them). Row-major C[M, N] = alpha op(A) op(B) + beta C;
+// beta = 0: C is not read.
+#include <algorithm>
+
+#include "mssplace/core/shape.hpp"
+#include "mssplace/core/tensor.hpp"
+
+namespace mssplace::kernels {
+
+template <class Kernel>
+void blocked_sgemm(bool ta, bool tb, index_t M, index_t N, index_t K, float alpha, const float* A, index_t lda,
+                   const float* B, index_t ldb, float beta, float* C, index_t ldc) {
+  constexpr index_t MR = Kernel::mr, NR = Kernel::nr, KC = Kernel::kc, MC = Kernel::mc;
+  if (M <= 0 || N <= 0) return;
+  if (K <= 0) {  // C = beta C
+    for (index_t i = 0; i < M; ++i)
+      for (index_t j = 0; j < N; ++j) C[i * ldc + j] = beta == 0.0f ? 0.0f : beta * C[i * ldc + j];
+    return;
+  }
+  const index_t mc = std::min(MC, (M + MR - 1) / MR * MR), kcmax = std::min(K, KC);
+  // Pool storage: no page faults per call (core/allocator.hpp).
+  Tensor<float> packs = Tensor<float>::empty(Shape{mc * kcmax + kcmax * NR});
+  float* Ap = packs.data();
+  float* Bp = Ap + mc * kcmax;
+  for (index_t k0 = 0; k0 < K; k0 += KC) {
+    const index_t kc = std::min(KC, K - k0);
+    const float b = k0 == 0 ? beta : 1.0f;  // later K-blocks accumulate onto the first's result
+    for (index_t m0 = 0; m0 < M; m0 += MC) {
+      const index_t mb = std::min(MC, M - m0);
+      Kernel::pack_a(ta, mb, k0, kc, ta ? A + m0 : A + m0 * lda, lda, Ap);
+      for (index_t j0 = 0; j0 < N; j0 += NR) {
+        Kernel::pack_b(tb, N, k0, kc, j0, B, ldb, Bp);  // again per A block: K x N x M / MC copies, << 2 M N K flops
+        const index_t nr = std::min(NR, N - j0);
+        for (index_t i0 = 0; i0 < mb; i0 += MR)
+          Kernel::micro(kc, Ap + i0 * kc, Bp, C + (m0 + i0) * ldc + j0, ldc, std::min(MR, mb - i0), nr, alpha, b);
+      }
+    }
+  }
+}
+
+}  // namespace mssplace::kernels
