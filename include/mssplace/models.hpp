@@ -9,3 +9,4 @@
 #include "mssplace/models/minkfpn.hpp"
 #include "mssplace/models/minkloc3d.hpp"
 #include "mssplace/models/sparse_blocks.hpp"
+#include "mssplace/models/prebuilt.hpp"

@@ -120,13 +120,26 @@ inline std::vector<double> read_kitti_times(const std::string& path) {
   return parse_kitti_times(io::read_file(path), path);
 }
 
+namespace detail {
+/// inv = a^-1 by full-pivot LU; false when a is singular. A function template rather than
+/// inline code, so that with MSSPLACE_PREBUILT the LU is compiled once in mssplace::prebuilt
+/// (models/prebuilt.hpp) instead of in every translation unit.
+template <class Matrix>
+bool invert_full_piv(const Matrix& a, Matrix& inv) {
+  const Eigen::FullPivLU<Matrix> lu(a);
+  if (!lu.isInvertible()) return false;
+  inv = lu.inverse();
+  return true;
+}
+}  // namespace detail
+
 /// Camera-0 poses -> LiDAR poses: Tr^-1 * P * Tr. A singular Tr, or values so
 /// large that a product overflows, is an IoError naming `what` (never NaN poses).
 inline std::vector<Pose> kitti_lidar_poses(const std::vector<Pose>& cam_poses, const Pose& tr,
                                            const std::string& what = "calib.txt") {
-  const Eigen::FullPivLU<Pose> lu(tr);
-  MSSPLACE_CHECK(tr.allFinite() && lu.isInvertible(), IoError, what, ": 'Tr' (velodyne -> camera) is not invertible");
-  const Pose tr_inv = lu.inverse();
+  Pose tr_inv;
+  MSSPLACE_CHECK(tr.allFinite() && detail::invert_full_piv(tr, tr_inv), IoError, what,
+                 ": 'Tr' (velodyne -> camera) is not invertible");
   MSSPLACE_CHECK(tr_inv.allFinite(), IoError, what, ": 'Tr' (velodyne -> camera) is not invertible");
   std::vector<Pose> out;
   out.reserve(cam_poses.size());

@@ -43,34 +43,21 @@ struct ImageBranch {
     std::string trunk_weights{};
   };
 
-  explicit ImageBranch(Rng& rng, Options o = {})
-      : backbone(make_layer<Backbone>(rng, o.backbone)),
-        head(make_layer<Head>(rng, o.head)),
-        fusion(make_layer<CameraFusion>(rng, o.fusion)) {
-    if (!o.trunk_weights.empty()) load_trunk(io::SafeTensors::load(o.trunk_weights));
-  }
+  // The constructor, forward and load_trunk are defined out of the class (not inline), so that
+  // with MSSPLACE_PREBUILT (models/prebuilt.hpp) a user's translation unit does not instantiate
+  // the whole branch again: the float branches come compiled from mssplace::prebuilt.
+  explicit ImageBranch(Rng& rng, Options o = {});
 
   /// cams: n >= 1 images [B, C, H, W] -> fused descriptor (Add: [B, D]; B = 1 stays [1, D]).
-  output_type forward(Context<T>& ctx, const input_type& cams) {
-    MSSPLACE_CHECK(!cams.empty(), ShapeError, "ImageBranch: no camera images");
-    std::vector<Var<T>> d;
-    d.reserve(cams.size());
-    for (const auto& x : cams) d.push_back(head.forward(ctx, backbone.forward(ctx, x)));
-    return fusion.forward(ctx, d);
-  }
+  output_type forward(Context<T>& ctx, const input_type& cams);
   /// One camera (the fusion still runs: Add of one is the identity).
-  output_type forward(Context<T>& ctx, const Var<T>& x) { return forward(ctx, input_type{x}); }
+  output_type forward(Context<T>& ctx, const Var<T>& x);
 
   /// Initialises the trunk (backbone.resnet_fe when the backbone has one, else the whole backbone)
   /// from st; the other parameters (lateral conv, GeM p, fusion) keep their initial values. Every
   /// trunk parameter must be in st with its shape (a 3-channel ImageNet conv1 does not fit Cin = 1);
   /// keys outside "backbone." are ignored.
-  void load_trunk(const io::SafeTensors& st) {
-    if constexpr (requires { backbone.resnet_fe; })
-      io::load_state_dict(backbone.resnet_fe, st, {.prefix = "backbone.resnet_fe.", .allow_unexpected = true});
-    else
-      io::load_state_dict(backbone, st, {.prefix = "backbone.", .allow_unexpected = true});
-  }
+  void load_trunk(const io::SafeTensors& st);
 
   template <class V>
   void visit_parameters(V& v) {
@@ -83,6 +70,36 @@ struct ImageBranch {
   Head head;
   CameraFusion fusion;
 };
+
+template <class Backbone, class Head, class CameraFusion>
+ImageBranch<Backbone, Head, CameraFusion>::ImageBranch(Rng& rng, Options o)
+    : backbone(make_layer<Backbone>(rng, o.backbone)),
+      head(make_layer<Head>(rng, o.head)),
+      fusion(make_layer<CameraFusion>(rng, o.fusion)) {
+  if (!o.trunk_weights.empty()) load_trunk(io::SafeTensors::load(o.trunk_weights));
+}
+
+template <class Backbone, class Head, class CameraFusion>
+auto ImageBranch<Backbone, Head, CameraFusion>::forward(Context<T>& ctx, const input_type& cams) -> output_type {
+  MSSPLACE_CHECK(!cams.empty(), ShapeError, "ImageBranch: no camera images");
+  std::vector<Var<T>> d;
+  d.reserve(cams.size());
+  for (const auto& x : cams) d.push_back(head.forward(ctx, backbone.forward(ctx, x)));
+  return fusion.forward(ctx, d);
+}
+
+template <class Backbone, class Head, class CameraFusion>
+auto ImageBranch<Backbone, Head, CameraFusion>::forward(Context<T>& ctx, const Var<T>& x) -> output_type {
+  return forward(ctx, input_type{x});
+}
+
+template <class Backbone, class Head, class CameraFusion>
+void ImageBranch<Backbone, Head, CameraFusion>::load_trunk(const io::SafeTensors& st) {
+  if constexpr (requires { backbone.resnet_fe; })
+    io::load_state_dict(backbone.resnet_fe, st, {.prefix = "backbone.resnet_fe.", .allow_unexpected = true});
+  else
+    io::load_state_dict(backbone, st, {.prefix = "backbone.", .allow_unexpected = true});
+}
 
 /// MSSPlace image branch: ResNet18 (conv1..layer3) + lateral 1x1 conv 256 + GeM, cameras summed.
 template <class T = float>

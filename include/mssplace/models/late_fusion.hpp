@@ -62,18 +62,14 @@ struct LateFusion {
     options_of_t<Fusion> fusion{};
   };
 
-  explicit LateFusion(Rng& rng, Options o = {})
-      : modules(make(rng, o, std::index_sequence_for<Modules...>{})), fusion_module(make_layer<Fusion>(rng, o.fusion)) {}
+  // Defined out of the class (not inline): with MSSPLACE_PREBUILT the float MSSPlace variants
+  // come compiled from mssplace::prebuilt (models/prebuilt.hpp) instead of being instantiated here.
+  explicit LateFusion(Rng& rng, Options o = {});
 
   /// The descriptors of every modality, in module order (before fusion).
-  std::vector<Var<T>> descriptors(Context<T>& ctx, const input_type& in) {
-    std::vector<Var<T>> d;
-    d.reserve(size);
-    run(ctx, in, d, std::index_sequence_for<Modules...>{});
-    return d;
-  }
+  std::vector<Var<T>> descriptors(Context<T>& ctx, const input_type& in);
   /// Fused descriptor, e.g. Concat: [B, sum_k D_k].
-  output_type forward(Context<T>& ctx, const input_type& in) { return fusion_module.forward(ctx, descriptors(ctx, in)); }
+  output_type forward(Context<T>& ctx, const input_type& in);
 
   template <class V>
   void visit_parameters(V& v) {
@@ -100,5 +96,22 @@ struct LateFusion {
     (d.push_back(std::get<Is>(modules).forward(ctx, std::get<Is>(in))), ...);
   }
 };
+
+template <class Fusion, class... Modules>
+LateFusion<Fusion, Modules...>::LateFusion(Rng& rng, Options o)
+    : modules(make(rng, o, std::index_sequence_for<Modules...>{})), fusion_module(make_layer<Fusion>(rng, o.fusion)) {}
+
+template <class Fusion, class... Modules>
+auto LateFusion<Fusion, Modules...>::descriptors(Context<T>& ctx, const input_type& in) -> std::vector<Var<T>> {
+  std::vector<Var<T>> d;
+  d.reserve(size);
+  run(ctx, in, d, std::index_sequence_for<Modules...>{});
+  return d;
+}
+
+template <class Fusion, class... Modules>
+auto LateFusion<Fusion, Modules...>::forward(Context<T>& ctx, const input_type& in) -> output_type {
+  return fusion_module.forward(ctx, descriptors(ctx, in));
+}
 
 }  // namespace mssplace

@@ -21,9 +21,10 @@ struct CloudModel {
     typename Head::Options head{};
   };
 
-  explicit CloudModel(Rng& rng, Options o = {}) : backbone(rng, o.backbone), head(rng, o.head) {}
+  // Out of the class (not inline), so MSSPLACE_PREBUILT can take the float models from the library.
+  explicit CloudModel(Rng& rng, Options o = {});
 
-  output_type forward(Context<T>& ctx, const input_type& x) { return head.forward(ctx, backbone.forward(ctx, x)); }
+  output_type forward(Context<T>& ctx, const input_type& x);
 
   template <class V>
   void visit_parameters(V& v) {
@@ -34,6 +35,14 @@ struct CloudModel {
   Backbone backbone;
   Head head;
 };
+
+template <class Backbone, class Head>
+CloudModel<Backbone, Head>::CloudModel(Rng& rng, Options o) : backbone(rng, o.backbone), head(rng, o.head) {}
+
+template <class Backbone, class Head>
+auto CloudModel<Backbone, Head>::forward(Context<T>& ctx, const input_type& x) -> output_type {
+  return head.forward(ctx, backbone.forward(ctx, x));
+}
 
 template <class T = float>
 struct MinkLoc3Dv2 : CloudModel<MinkFPN<minkloc3dv2_fpn, ECABasicBlock, T>, SparseGeM<T>> {

@@ -33,26 +33,13 @@ struct TextModel {
     double drop = 0.5;  ///< dropout after GELU and after fc2 (MSSPlace: 0.5 in every text config)
   };
 
-  explicit TextModel(Rng& rng, Options o = {})
-      : opt(o), model(rng, {.act = Activation::gelu, .bias = true, .drop = o.drop}) {}
+  // Out of the class (not inline), so MSSPLACE_PREBUILT can take the float models from the library.
+  explicit TextModel(Rng& rng, Options o = {});
 
   /// texts: n >= 1 tensors [B, In] -> [B, Out], the sum over cameras of MLP(text).
-  output_type forward(Context<T>& ctx, const input_type& texts) {
-    MSSPLACE_CHECK(!texts.empty(), ShapeError, "TextModel: no text inputs (expected one [B, ", In, "] per camera)");
-    std::vector<Var<T>> outs;
-    outs.reserve(texts.size());
-    for (std::size_t i = 0; i < texts.size(); ++i) {
-      const Var<T>& x = texts[i];
-      MSSPLACE_CHECK(x.shape().rank() == 2 && x.dim(1) == In, ShapeError, "TextModel<", In, ", ", Out, ">: text ", i,
-                     " has shape ", x.shape().str(), ", expected [B, ", In, "]");
-      MSSPLACE_CHECK(x.dim(0) == texts[0].dim(0), ShapeError, "TextModel: text ", i, " has batch size ", x.dim(0),
-                     " but text 0 has ", texts[0].dim(0));
-      outs.push_back(model.forward(ctx, x));
-    }
-    return fusion.forward(ctx, outs);
-  }
+  output_type forward(Context<T>& ctx, const input_type& texts);
   /// One camera: [B, In] -> [B, Out].
-  output_type forward(Context<T>& ctx, const Var<T>& text) { return forward(ctx, input_type{text}); }
+  output_type forward(Context<T>& ctx, const Var<T>& text);
 
   template <class V>
   void visit_parameters(V& v) {
@@ -63,6 +50,31 @@ struct TextModel {
   MLP<In, In, Out, T> model;
   Add<T> fusion;
 };
+
+template <int In, int Out, class T>
+TextModel<In, Out, T>::TextModel(Rng& rng, Options o)
+    : opt(o), model(rng, {.act = Activation::gelu, .bias = true, .drop = o.drop}) {}
+
+template <int In, int Out, class T>
+auto TextModel<In, Out, T>::forward(Context<T>& ctx, const input_type& texts) -> output_type {
+  MSSPLACE_CHECK(!texts.empty(), ShapeError, "TextModel: no text inputs (expected one [B, ", In, "] per camera)");
+  std::vector<Var<T>> outs;
+  outs.reserve(texts.size());
+  for (std::size_t i = 0; i < texts.size(); ++i) {
+    const Var<T>& x = texts[i];
+    MSSPLACE_CHECK(x.shape().rank() == 2 && x.dim(1) == In, ShapeError, "TextModel<", In, ", ", Out, ">: text ", i,
+                   " has shape ", x.shape().str(), ", expected [B, ", In, "]");
+    MSSPLACE_CHECK(x.dim(0) == texts[0].dim(0), ShapeError, "TextModel: text ", i, " has batch size ", x.dim(0),
+                   " but text 0 has ", texts[0].dim(0));
+    outs.push_back(model.forward(ctx, x));
+  }
+  return fusion.forward(ctx, outs);
+}
+
+template <int In, int Out, class T>
+auto TextModel<In, Out, T>::forward(Context<T>& ctx, const Var<T>& text) -> output_type {
+  return forward(ctx, input_type{text});
+}
 
 template <class T = float>
 using TextClipBase = TextModel<512, 256, T>;

@@ -32,6 +32,34 @@
 
 namespace mssplace::text {
 
+namespace detail {
+/// The k largest eigenpairs of the symmetric m x m matrix `sym` (freed on the way), largest first,
+/// pairs at or below m * 1e-15 * the top eigenvalue set to zero; false when the solver did not
+/// converge. A function template rather than code inside Pca::fit, so that with MSSPLACE_PREBUILT
+/// the eigen-solver, the heaviest Eigen code of the umbrella header, is compiled once in
+/// mssplace::prebuilt (models/prebuilt.hpp) instead of in every translation unit.
+template <class Scalar>
+bool top_eigenpairs(Eigen::Matrix<Scalar, -1, -1>& sym, index_t k, Eigen::Matrix<Scalar, -1, 1>& lambda,
+                    Eigen::Matrix<Scalar, -1, -1>& vecs) {
+  const index_t m = sym.rows();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix<Scalar, -1, -1>> es(sym, Eigen::ComputeEigenvectors);
+  if (es.info() != Eigen::Success) return false;
+  sym.resize(0, 0);
+  const auto& ev = es.eigenvalues();  // ascending
+  const Scalar top = std::max(ev[m - 1], Scalar(0));
+  const Scalar tol = static_cast<Scalar>(m) * Scalar(1e-15) * top;
+  for (index_t j = 0; j < k; ++j) {
+    lambda[j] = ev[m - 1 - j];
+    vecs.col(j) = es.eigenvectors().col(m - 1 - j);
+    if (!(lambda[j] > tol) || top <= 0) {
+      lambda[j] = 0;
+      vecs.col(j).setZero();
+    }
+  }
+  return true;
+}
+}  // namespace detail
+
 struct PcaOptions {
   double max_dense_bytes = 8.0 * (1 << 30);  ///< cap on the m x m matrix (8 GiB)
 };
@@ -93,22 +121,10 @@ class Pca {
 
     Eigen::MatrixXd sym = (f <= n) ? covariance(x) : gram(x);
     const double trace = sym.trace();
-    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(sym, Eigen::ComputeEigenvectors);
-    MSSPLACE_CHECK(es.info() == Eigen::Success, ValueError, "PCA: eigen-decomposition did not converge");
-    sym.resize(0, 0);
-    const Eigen::VectorXd& ev = es.eigenvalues();  // ascending
-    const double top = std::max(ev[m - 1], 0.0);
-    const double tol = static_cast<double>(m) * 1e-15 * top;
     Eigen::VectorXd lambda(k);
     Eigen::MatrixXd vecs(m, k);
-    for (index_t j = 0; j < k; ++j) {
-      lambda[j] = ev[m - 1 - j];
-      vecs.col(j) = es.eigenvectors().col(m - 1 - j);
-      if (!(lambda[j] > tol) || top <= 0) {
-        lambda[j] = 0;
-        vecs.col(j).setZero();
-      }
-    }
+    MSSPLACE_CHECK(detail::top_eigenpairs(sym, k, lambda, vecs), ValueError,
+                   "PCA: eigen-decomposition did not converge");
     components_.resize(k, f);
     Eigen::MatrixXd u;  // [n, k] (unnormalised for the covariance route)
     if (f <= n) {

@@ -1,0 +1,61 @@
+#pragma once
+// The float models that mssplace::prebuilt (src/prebuilt/models.cpp) compiles once.
+// With MSSPLACE_PREBUILT defined (the CMake target mssplace::prebuilt defines it for
+// its consumers), these are explicit instantiation declarations: a translation unit
+// that includes the models does not instantiate their constructors and forward passes
+// (and the layers, ops and kernels under them) again, it links them from the library.
+// Without the macro this header declares nothing and the library stays header-only.
+// MSSPLACE_PREBUILT_LIST(X) is the one list both sides read, so they cannot drift.
+#include "mssplace/compose/named.hpp"
+#include "mssplace/fusion/concat.hpp"
+#include "mssplace/models/image_branch.hpp"
+#include "mssplace/models/late_fusion.hpp"
+#include "mssplace/models/minkloc3d.hpp"
+#include "mssplace/models/mssplace.hpp"
+#include "mssplace/models/text_model.hpp"
+#if defined(MSSPLACE_PREBUILT) || defined(MSSPLACE_PREBUILT_BUILDING)
+#include "mssplace/data/kitti.hpp"
+#include "mssplace/eval/knn.hpp"
+#include "mssplace/kernels/gemm.hpp"
+#include "mssplace/text/pca.hpp"
+#endif
+
+// Base classes, not the named structs: the derived ones only inherit constructors.
+#define MSSPLACE_PREBUILT_MODELS(X)                                                                      \
+  X(ImageBranch<ResNet18FPN<3, 256, float>, GeM<float>, Add<float>>)  /* ImageModel<float> */            \
+  X(ImageBranch<ResNet18FPN<1, 256, float>, GeM<float>, Add<float>>)  /* SemanticModel<float> */         \
+  X(CloudModel<MinkFPN<minkloc3dv2_fpn, ECABasicBlock, float>, SparseGeM<float>>) /* MinkLoc3Dv2 */      \
+  X(CloudModel<MinkFPN<minkloc3d_fpn, SparseBasicBlock, float>, SparseGeM<float>>) /* MinkLoc3D */       \
+  X(TextModel<512, 256, float>)                                       /* TextClipBase<float> */          \
+  X(TextModel<768, 256, float>)                                       /* TextClipLarge<float> */         \
+  X(TextModel<128, 128, float>)                                       /* TextTfidf<float> */             \
+  X(LateFusion<Concat<float>, Named<"image_module", ImageModel<float>>, Named<"cloud_module", MinkLoc3Dv2<float>>>) \
+  X(LateFusion<Concat<float>, Named<"image_module", ImageModel<float>>,                                  \
+               Named<"semantic_module", SemanticModel<float>>, Named<"cloud_module", MinkLoc3Dv2<float>>>) \
+  X(LateFusion<Concat<float>, Named<"image_module", ImageModel<float>>, Named<"cloud_module", MinkLoc3Dv2<float>>, \
+               Named<"text_module", TextClipBase<float>>>)                                               \
+  X(LateFusion<Concat<float>, Named<"image_module", ImageModel<float>>,                                  \
+               Named<"semantic_module", SemanticModel<float>>, Named<"cloud_module", MinkLoc3Dv2<float>>, \
+               Named<"text_module", TextClipBase<float>>>)
+
+// Function templates that non-template code of the umbrella header instantiates in every
+// translation unit (eval/frame_protocol.hpp's k-NN, text/pca.hpp's eigen-solver, data/kitti.hpp's
+// LU): X(return type, name, parameter types). gemm<float> is what the k-NN reaches.
+#define MSSPLACE_PREBUILT_FUNCTIONS(X)                                                                  \
+  X(void, kernels::gemm<float>, bool, bool, index_t, index_t, index_t, float, const float*, index_t,  \
+    const float*, index_t, float, float*, index_t)                                                     \
+  X(eval::KnnResult, eval::knn_exact<float>, eval::DescriptorView<float>, eval::DescriptorView<float>, \
+    index_t, eval::KnnOptions)                                                                         \
+  X(bool, text::detail::top_eigenpairs<double>, Eigen::MatrixXd&, index_t, Eigen::VectorXd&, Eigen::MatrixXd&) \
+  X(bool, data::detail::invert_full_piv<Eigen::Matrix4d>, const Eigen::Matrix4d&, Eigen::Matrix4d&)
+
+#if defined(MSSPLACE_PREBUILT) && !defined(MSSPLACE_PREBUILT_BUILDING)
+namespace mssplace {
+#define MSSPLACE_EXTERN_TEMPLATE(...) extern template struct __VA_ARGS__;
+MSSPLACE_PREBUILT_MODELS(MSSPLACE_EXTERN_TEMPLATE)
+#undef MSSPLACE_EXTERN_TEMPLATE
+#define MSSPLACE_EXTERN_FUNCTION(R, F, ...) extern template R F(__VA_ARGS__);
+MSSPLACE_PREBUILT_FUNCTIONS(MSSPLACE_EXTERN_FUNCTION)
+#undef MSSPLACE_EXTERN_FUNCTION
+}  // namespace mssplace
+#endif
