@@ -63,6 +63,29 @@ if(MSSPLACE_WITH_MPI)
   endif()
 endif()
 
+# ---- mssplace::prebuilt: the float models compiled once (issue 18, lighter compiles) ----
+# A static library of the explicit instantiations that include/mssplace/models/prebuilt.hpp
+# lists (MSSPlace variants, branches, the k-NN and eigen-solver of the umbrella's inline code).
+# Linking it defines MSSPLACE_PREBUILT for the consumer, whose translation units then take
+# those from the library instead of instantiating them (docs/performance.md "Compile time").
+# Built without -march: the installed library runs on any x86-64 (the kernels' ISA is the
+# library's, not the consumer's flags). The headers stay usable header-only without it.
+option(MSSPLACE_BUILD_PREBUILT "Build and install the mssplace::prebuilt library" ON)
+set(_mssplace_arch_independent ARCH_INDEPENDENT)
+if(MSSPLACE_BUILD_PREBUILT)
+  add_library(mssplace_prebuilt STATIC src/prebuilt/image.cpp src/prebuilt/cloud.cpp src/prebuilt/fusion.cpp)
+  add_library(mssplace::prebuilt ALIAS mssplace_prebuilt)
+  set_target_properties(mssplace_prebuilt PROPERTIES EXPORT_NAME prebuilt POSITION_INDEPENDENT_CODE ON)
+  target_link_libraries(mssplace_prebuilt PUBLIC mssplace)
+  target_compile_definitions(mssplace_prebuilt INTERFACE MSSPLACE_PREBUILT=1)
+  if(PROJECT_IS_TOP_LEVEL)
+    target_compile_options(mssplace_prebuilt PRIVATE -Wall -Wextra -Wpedantic -Werror -Wno-maybe-uninitialized
+      -Wno-uninitialized -Wno-missing-field-initializers)
+  endif()
+  install(TARGETS mssplace_prebuilt EXPORT mssplaceTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+  set(_mssplace_arch_independent)  # the package now carries a compiled library
+endif()
+
 install(TARGETS mssplace EXPORT mssplaceTargets)
 install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(EXPORT mssplaceTargets NAMESPACE mssplace::
@@ -70,11 +93,11 @@ install(EXPORT mssplaceTargets NAMESPACE mssplace::
 configure_package_config_file(cmake/mssplaceConfig.cmake.in
   ${PROJECT_BINARY_DIR}/mssplaceConfig.cmake
   INSTALL_DESTINATION ${CMAKE_INSTALL_DATADIR}/cmake/mssplace)
-# ARCH_INDEPENDENT holds because the package records no path or library of the
+# ARCH_INDEPENDENT (dropped when mssplace::prebuilt is built) holds because the package records no path or library of the
 # installing machine: the exported target names imported targets (mssplace::openblas,
 # mssplace::stb, ...) that mssplaceConfig.cmake finds again on the consumer's machine.
 write_basic_package_version_file(${PROJECT_BINARY_DIR}/mssplaceConfigVersion.cmake
-  COMPATIBILITY SameMinorVersion ARCH_INDEPENDENT)
+  COMPATIBILITY SameMinorVersion ${_mssplace_arch_independent})
 install(FILES ${PROJECT_BINARY_DIR}/mssplaceConfig.cmake
               ${PROJECT_BINARY_DIR}/mssplaceConfigVersion.cmake
               cmake/mssplaceDependencies.cmake

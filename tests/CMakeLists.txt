@@ -140,3 +140,22 @@ if(TARGET test_apps)
     target_compile_definitions(test_apps PRIVATE MSSPLACE_MPIEXEC="${MPIEXEC_EXECUTABLE}")
   endif()
 endif()
+
+# Compile budget (issue 18, docs/performance.md "Compile time"): the umbrella + MSSPlaceLIST +
+# image-branch probe, linked with mssplace::prebuilt, must compile within 1 GB of peak compiler
+# memory at -O0 -g and at -O3, and within 1.5x of the 15 s / 25 s time budgets in CPU time (wall
+# time is reported only: the machine is shared). Two compiles, ~30 s: `ctest -L compile_budget`; benchmarks/compile_budget.sh runs
+# the same with the header-only figures beside it.
+if(TARGET mssplace_prebuilt)
+  set(_budget_defs)  # what mssplace::mssplace defines for its consumers
+  if(MSSPLACE_USE_OPENMP)
+    list(APPEND _budget_defs --define MSSPLACE_HAS_OPENMP=1)
+  endif()
+  if(MSSPLACE_OPENBLAS_FOUND)
+    list(APPEND _budget_defs --define MSSPLACE_HAS_BLAS=1)
+  endif()
+  add_test(NAME compile_budget/umbrella_list
+    COMMAND bash ${PROJECT_SOURCE_DIR}/tools/compile_probe/measure.sh --prebuilt $<TARGET_FILE:mssplace_prebuilt>
+      ${_budget_defs} --budget-mb 1000 --budget-s "-O0 -g=15" --budget-s "-O3=25" --slack 1.5)
+  set_tests_properties(compile_budget/umbrella_list PROPERTIES LABELS compile_budget TIMEOUT 300)
+endif()

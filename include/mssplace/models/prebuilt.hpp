@@ -21,22 +21,28 @@
 #endif
 
 // Base classes, not the named structs: the derived ones only inherit constructors.
-#define MSSPLACE_PREBUILT_MODELS(X)                                                                      \
-  X(ImageBranch<ResNet18FPN<3, 256, float>, GeM<float>, Add<float>>)  /* ImageModel<float> */            \
-  X(ImageBranch<ResNet18FPN<1, 256, float>, GeM<float>, Add<float>>)  /* SemanticModel<float> */         \
-  X(CloudModel<MinkFPN<minkloc3dv2_fpn, ECABasicBlock, float>, SparseGeM<float>>) /* MinkLoc3Dv2 */      \
-  X(CloudModel<MinkFPN<minkloc3d_fpn, SparseBasicBlock, float>, SparseGeM<float>>) /* MinkLoc3D */       \
-  X(TextModel<512, 256, float>)                                       /* TextClipBase<float> */          \
-  X(TextModel<768, 256, float>)                                       /* TextClipLarge<float> */         \
-  X(TextModel<128, 128, float>)                                       /* TextTfidf<float> */             \
+// Three groups, one library source each (src/prebuilt/*.cpp), so the library builds in parallel.
+#define MSSPLACE_PREBUILT_IMAGE(X)                                                                      \
+  X(ImageBranch<ResNet18FPN<3, 256, float>, GeM<float>, Add<float>>) /* ImageModel<float> */            \
+  X(ImageBranch<ResNet18FPN<1, 256, float>, GeM<float>, Add<float>>) /* SemanticModel<float> */
+#define MSSPLACE_PREBUILT_CLOUD(X)                                                                      \
+  X(CloudModel<MinkFPN<minkloc3dv2_fpn, ECABasicBlock, float>, SparseGeM<float>>) /* MinkLoc3Dv2 */     \
+  X(CloudModel<MinkFPN<minkloc3d_fpn, SparseBasicBlock, float>, SparseGeM<float>>) /* MinkLoc3D */
+#define MSSPLACE_PREBUILT_FUSION(X)                                                                     \
+  X(TextModel<512, 256, float>) /* TextClipBase<float> */                                               \
+  X(TextModel<768, 256, float>) /* TextClipLarge<float> */                                              \
+  X(TextModel<128, 128, float>) /* TextTfidf<float> */                                                  \
   X(LateFusion<Concat<float>, Named<"image_module", ImageModel<float>>, Named<"cloud_module", MinkLoc3Dv2<float>>>) \
-  X(LateFusion<Concat<float>, Named<"image_module", ImageModel<float>>,                                  \
+  X(LateFusion<Concat<float>, Named<"image_module", ImageModel<float>>,                                 \
                Named<"semantic_module", SemanticModel<float>>, Named<"cloud_module", MinkLoc3Dv2<float>>>) \
   X(LateFusion<Concat<float>, Named<"image_module", ImageModel<float>>, Named<"cloud_module", MinkLoc3Dv2<float>>, \
-               Named<"text_module", TextClipBase<float>>>)                                               \
-  X(LateFusion<Concat<float>, Named<"image_module", ImageModel<float>>,                                  \
+               Named<"text_module", TextClipBase<float>>>)                                              \
+  X(LateFusion<Concat<float>, Named<"image_module", ImageModel<float>>,                                 \
                Named<"semantic_module", SemanticModel<float>>, Named<"cloud_module", MinkLoc3Dv2<float>>, \
                Named<"text_module", TextClipBase<float>>>)
+#define MSSPLACE_PREBUILT_MODELS(X) MSSPLACE_PREBUILT_IMAGE(X) MSSPLACE_PREBUILT_CLOUD(X) MSSPLACE_PREBUILT_FUSION(X)
+#define MSSPLACE_EXTERN_TEMPLATE(...) extern template struct __VA_ARGS__;
+#define MSSPLACE_INSTANTIATE_TEMPLATE(...) template struct __VA_ARGS__;
 
 // Function templates that non-template code of the umbrella header instantiates in every
 // translation unit (eval/frame_protocol.hpp's k-NN, text/pca.hpp's eigen-solver, data/kitti.hpp's
@@ -49,13 +55,12 @@
   X(bool, text::detail::top_eigenpairs<double>, Eigen::MatrixXd&, index_t, Eigen::VectorXd&, Eigen::MatrixXd&) \
   X(bool, data::detail::invert_full_piv<Eigen::Matrix4d>, const Eigen::Matrix4d&, Eigen::Matrix4d&)
 
+#define MSSPLACE_EXTERN_FUNCTION(R, F, ...) extern template R F(__VA_ARGS__);
+#define MSSPLACE_INSTANTIATE_FUNCTION(R, F, ...) template R F(__VA_ARGS__);
+
 #if defined(MSSPLACE_PREBUILT) && !defined(MSSPLACE_PREBUILT_BUILDING)
 namespace mssplace {
-#define MSSPLACE_EXTERN_TEMPLATE(...) extern template struct __VA_ARGS__;
 MSSPLACE_PREBUILT_MODELS(MSSPLACE_EXTERN_TEMPLATE)
-#undef MSSPLACE_EXTERN_TEMPLATE
-#define MSSPLACE_EXTERN_FUNCTION(R, F, ...) extern template R F(__VA_ARGS__);
 MSSPLACE_PREBUILT_FUNCTIONS(MSSPLACE_EXTERN_FUNCTION)
-#undef MSSPLACE_EXTERN_FUNCTION
 }  // namespace mssplace
 #endif
