@@ -70,7 +70,7 @@ endif()
 # those from the library instead of instantiating them (docs/performance.md "Compile time").
 # Built without -march: the installed library runs on any x86-64 (the kernels' ISA is the
 # library's, not the consumer's flags). The headers stay usable header-only without it.
-option(MSSPLACE_BUILD_PREBUILT "Build and install the mssplace::prebuilt library" ON)
+option(MSSPLACE_BUILD_PREBUILT "Build and install the mssplace::prebuilt library" ${PROJECT_IS_TOP_LEVEL})
 set(_mssplace_arch_independent ARCH_INDEPENDENT)
 if(MSSPLACE_BUILD_PREBUILT)
   add_library(mssplace_prebuilt STATIC src/prebuilt/image.cpp src/prebuilt/cloud.cpp src/prebuilt/fusion.cpp)

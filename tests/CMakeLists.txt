@@ -124,6 +124,7 @@ add_test(NAME install/find_package
   COMMAND ${CMAKE_COMMAND}
     -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DBINARY_DIR=${CMAKE_BINARY_DIR}
     -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/install_test
+    -DEXPECT_PREBUILT=$<TARGET_EXISTS:mssplace_prebuilt>
     -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_install_test.cmake)
 add_test(NAME install/add_subdirectory
   COMMAND ${CMAKE_COMMAND}

@@ -7,3 +7,8 @@ else()
 endif()
 add_executable(consumer main.cpp)
 target_link_libraries(consumer PRIVATE mssplace::mssplace)
+# The compiled float models, when the package has them (MSSPLACE_BUILD_PREBUILT).
+if(TARGET mssplace::prebuilt)
+  add_executable(consumer_prebuilt prebuilt.cpp)
+  target_link_libraries(consumer_prebuilt PRIVATE mssplace::prebuilt)
+endif()

@@ -33,7 +33,7 @@ while (($#)); do
     --budget-mb) budget_mb=$2; shift 2 ;;
     --budget-s) budget_s[${2%=*}]=${2##*=}; shift 2 ;;
     --slack) slack=$2; shift 2 ;;
-    -h | --help) sed -n '2,19p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h | --help) sed -n '2,/^set -e/p' "$0" | sed '$d; s/^# \{0,1\}//'; exit 0 ;;
     -*) echo "measure.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
     *) inc=$1; shift ;;
   esac
