@@ -16,7 +16,6 @@
 #if defined(MSSPLACE_PREBUILT) || defined(MSSPLACE_PREBUILT_BUILDING)
 #include "mssplace/data/kitti.hpp"
 #include "mssplace/eval/knn.hpp"
-#include "mssplace/kernels/gemm.hpp"
 #include "mssplace/text/pca.hpp"
 #endif
 
@@ -46,10 +45,8 @@
 
 // Function templates that non-template code of the umbrella header instantiates in every
 // translation unit (eval/frame_protocol.hpp's k-NN, text/pca.hpp's eigen-solver, data/kitti.hpp's
-// LU): X(return type, name, parameter types). gemm<float> is what the k-NN reaches.
+// LU): X(return type, name, parameter types).
 #define MSSPLACE_PREBUILT_FUNCTIONS(X)                                                                  \
-  X(void, kernels::gemm<float>, bool, bool, index_t, index_t, index_t, float, const float*, index_t,  \
-    const float*, index_t, float, float*, index_t)                                                     \
   X(eval::KnnResult, eval::knn_exact<float>, eval::DescriptorView<float>, eval::DescriptorView<float>, \
     index_t, eval::KnnOptions)                                                                         \
   X(bool, text::detail::top_eigenpairs<double>, Eigen::MatrixXd&, index_t, Eigen::VectorXd&, Eigen::MatrixXd&) \
