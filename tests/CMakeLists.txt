@@ -145,7 +145,7 @@ endif()
 # Compile budget (issue 18, docs/performance.md "Compile time"): the umbrella + MSSPlaceLIST +
 # image-branch probe, linked with mssplace::prebuilt, must compile within 1 GB of peak compiler
 # memory at -O0 -g and at -O3, and within 1.5x of the 15 s / 25 s time budgets in CPU time (wall
-# time is reported only: the machine is shared). Two compiles, ~30 s: `ctest -L compile_budget`; benchmarks/compile_budget.sh runs
+# time is reported only: the machine is shared). Two compiles, ~26 s of CPU: `ctest -L compile_budget`; benchmarks/compile_budget.sh runs
 # the same with the header-only figures beside it.
 if(TARGET mssplace_prebuilt)
   set(_budget_defs)  # what mssplace::mssplace defines for its consumers
