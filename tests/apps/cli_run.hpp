@@ -31,10 +31,12 @@ inline const fs::path& scratch() {
   return dir.p;
 }
 
-/// Runs the built `mssplace` with args (already quoted where needed).
-inline Run cli(const std::string& args) {
+/// Runs the built `mssplace` with args (already quoted where needed), with
+/// environment assignments env ("NAME=value ...", may be empty) in front.
+inline Run cli_env(const std::string& env, const std::string& args) {
   const fs::path log = scratch() / "cli.log";
-  const std::string cmd = std::string("\"") + MSSPLACE_CLI + "\" " + args + " > \"" + log.string() + "\" 2>&1";
+  const std::string cmd =
+      env + (env.empty() ? "" : " ") + "\"" + MSSPLACE_CLI + "\" " + args + " > \"" + log.string() + "\" 2>&1";
   Run r;
   const int st = std::system(cmd.c_str());
   r.rc = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
@@ -44,5 +46,8 @@ inline Run cli(const std::string& args) {
   r.log = ss.str();
   return r;
 }
+
+/// Runs the built `mssplace` with args (already quoted where needed).
+inline Run cli(const std::string& args) { return cli_env("", args); }
 
 }  // namespace apps_testing

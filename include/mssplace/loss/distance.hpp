@@ -132,8 +132,11 @@ struct EuclideanDistance {
       }
     }
 #endif
-    const auto m = x.matrix();
-    for (std::size_t t = 0; t < i.size(); ++t) out[static_cast<index_t>(t)] = (m.row(i[t]) - m.row(j[t])).norm();
+    // dispatched as the matrix's loop is, so both compile the norm for the same path (bitwise equal entries)
+    dispatch([&] {
+      const auto m = x.matrix();
+      for (std::size_t t = 0; t < i.size(); ++t) out[static_cast<index_t>(t)] = (m.row(i[t]) - m.row(j[t])).norm();
+    });
   }
 };
 
