@@ -1,4 +1,4 @@
-// EXPECT: the schedule needs `double lr\(int epoch, double base_lr\) const`
+// EXPECT: Schedule: add `double lr\(int epoch, double base_lr\) const`
 // A Trainer policy that lacks its member is reported by the slot's name and the
 // member it needs (here: a schedule with the wrong method name).
 #include <mssplace/layers/mlp.hpp>

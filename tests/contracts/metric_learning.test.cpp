@@ -50,7 +50,7 @@ TEST_SUITE("contracts") {
     static_assert(Miner<BatchHardMiner> && TripletLoss<TripletMarginLoss<>> && Distance<EuclideanDistance>);
     static_assert(Sampler<PairSampler> && BatchSizePolicy<DynamicBatchSize> && BatchSizePolicy<FixedBatchSize>);
     static_assert(check_optimizer<optim::Adam<float>>() && check_optimizer<optim::SGD<float>>());
-    static_assert(check_schedule<MultiStepSchedule>());
+    static_assert(check_schedule<optim::MultiStepLR>());
     static_assert(check_fusion<Add<float>, Var<float>>() && check_fusion<Concat<float>, Var<float>>());
     CHECK(true);
   }

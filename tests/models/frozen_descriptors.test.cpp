@@ -9,7 +9,6 @@
 #include <cmath>
 #include <cstdlib>
 #include <functional>
-#include <set>
 #include <string>
 
 #include <mssplace/io/safetensors.hpp>
@@ -17,6 +16,7 @@
 #include <mssplace/sparse/sparse_tensor.hpp>
 #include <mssplace/task/bev.hpp>
 
+#include "support/sparse_clouds.hpp"
 #include "support/testing.hpp"
 
 #ifdef _OPENMP
@@ -43,17 +43,7 @@ std::string build_tag() {
 }
 
 std::pair<Tensor<std::int32_t>, Tensor<float>> clouds(int B, int per, std::uint64_t seed) {
-  Rng rng(seed);
-  std::vector<std::int32_t> c;
-  for (int b = 0; b < B; ++b) {
-    std::set<std::array<int, 3>> seen;
-    while (static_cast<int>(seen.size()) < per) {
-      std::array<int, 3> p{int(rng.below(40)) - 20, int(rng.below(40)) - 20, int(rng.below(12))};
-      if (seen.insert(p).second) c.insert(c.end(), {b, p[0], p[1], p[2]});
-    }
-  }
-  const index_t n = index_t(B) * per;
-  return {Tensor<std::int32_t>::from({n, 4}, c), Tensor<float>::full({n, 1}, 1.0f)};
+  return testing::sparse_clouds(B, per, seed, 20, 12);  // a 40 x 40 x 12 box
 }
 
 using Img = std::vector<Var<float>>;

@@ -7,26 +7,11 @@
 #include <mssplace/io/state_dict.hpp>
 #include <set>
 
+#include "support/sparse_clouds.hpp"
 #include "support/testing.hpp"
 
 using namespace mssplace;
 
-namespace {
-// B clouds of distinct voxels in a 24^3 box: coords [N, 4] (batch index first), feats ones.
-std::pair<Tensor<std::int32_t>, Tensor<float>> small_clouds(int B, int per, std::uint64_t seed) {
-  Rng rng(seed);
-  std::vector<std::int32_t> c;
-  for (int b = 0; b < B; ++b) {
-    std::set<std::array<int, 3>> seen;
-    while (static_cast<int>(seen.size()) < per) {
-      std::array<int, 3> p{int(rng.below(24)) - 12, int(rng.below(24)) - 12, int(rng.below(8))};
-      if (seen.insert(p).second) c.insert(c.end(), {b, p[0], p[1], p[2]});
-    }
-  }
-  const index_t n = index_t(B) * per;
-  return {Tensor<std::int32_t>::from({n, 4}, c), Tensor<float>::full({n, 1}, 1.0f)};
-}
-}  // namespace
 
 TEST_SUITE("models") {
   TEST_CASE("MSSPlace variants: parameter counts and state-dict prefixes") {
@@ -58,7 +43,7 @@ TEST_SUITE("models") {
                                    ctx.input(testing::random_tensor_f({B, 3, 33, 35}, 2))};
     std::vector<Var<float>> masks{ctx.input(testing::random_tensor_f({B, 1, 33, 35}, 3, 0, 0.25))};
     std::vector<Var<float>> texts{ctx.input(testing::random_tensor_f({B, 512}, 4))};
-    auto [coords, feats] = small_clouds(B, 150, 5);
+    auto [coords, feats] = testing::sparse_clouds(B, 150, 5, 12, 8);
     auto cloud = sparse::make_sparse<3>(ctx, coords, feats);
     auto parts = model.descriptors(ctx, {images, masks, cloud, texts});
     REQUIRE(parts.size() == 4);
@@ -92,7 +77,7 @@ TEST_SUITE("models") {
     io::load_state_dict(b, st);
     Context<float> ctx(Mode::eval);
     std::vector<Var<float>> images{ctx.input(testing::random_tensor_f({1, 3, 35, 33}, 1))};
-    auto [coords, feats] = small_clouds(1, 120, 6);
+    auto [coords, feats] = testing::sparse_clouds(1, 120, 6, 12, 8);
     auto cloud = sparse::make_sparse<3>(ctx, coords, feats);
     CHECK(a.forward(ctx, {images, cloud}).value().to_vector() == b.forward(ctx, {images, cloud}).value().to_vector());
     // a unimodal checkpoint is not a late-fusion one: every key is reported

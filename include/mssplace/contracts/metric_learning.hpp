@@ -14,7 +14,7 @@
 //   Sampler           SampledEpoch s.epoch(const NeighbourIndex&, const SamplerRequest&)   PairSampler (BatchSampler)
 //   BatchSizePolicy   index_t p.initial(); index_t p.next(index_t bs, double non_zero_rate)     DynamicBatchSize
 //   Optimizer         o.step(); o.zero_grad(); o.set_lr(double); double o.lr()                  optim::Adam, SGD
-//   Schedule          double s.lr(int epoch, double base_lr)   (epoch from 1)              MultiStepSchedule
+//   Schedule          double s.lr(int epoch, double base_lr)   (epoch from 1)              optim::MultiStepLR
 //   Fusion<F, X>      typename F::output_type; F::output_type f.forward(Context&, const std::vector<X>&)  fusion::*
 //
 // Each concept has a check_<name><P>() next to it whose static_asserts say, one
@@ -112,10 +112,16 @@ concept HasPairDistances = requires(const D& d, const Var<float>& x, std::vector
 };
 template <class D>
 concept Distance = HasDistanceMatrix<D> && HasPairDistances<D>;
+/// What the Trainer needs of a distance (the miner reads the detached matrix; the loss has its own pairs).
+template <class D>
+constexpr bool check_distance_matrix() {
+  static_assert(HasDistanceMatrix<D>, "Distance: add a const template member `Tensor<T> matrix(const Tensor<T>& x)` "
+                                      "([B, D] -> [B, B], no gradient: the detached matrix the miner reads)");
+  return HasDistanceMatrix<D>;
+}
 template <class D>
 constexpr bool check_distance() {
-  static_assert(HasDistanceMatrix<D>, "Distance: add a const template member `Tensor<T> matrix(const Tensor<T>& x)` "
-                                      "([B, D] -> [B, B], no gradient)");
+  check_distance_matrix<D>();
   static_assert(HasPairDistances<D>, "Distance: add a const template member `Var<T> pairs(const Var<T>& x, "
                                      "std::vector<index_t> i, std::vector<index_t> j)` (d(x_i[t], x_j[t]) on the tape)");
   return Distance<D>;

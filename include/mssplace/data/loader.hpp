@@ -1,6 +1,7 @@
 #pragma once
-// PrefetchLoader: loads batches on background threads into a bounded queue so
-// that file I/O and decoding overlap the training step. These threads only do
+// PrefetchLoader: loads batches of samples on background threads into a bounded
+// queue (a Prefetcher, data/prefetch.hpp, of whole batches) so that file I/O and
+// decoding overlap the training step. These threads only do
 // I/O and decoding (serial code; do not call parallel_for from a load function),
 // the compute pool stays OpenMP's.
 // Deterministic: batches come out in the given order whatever the thread timing,
@@ -10,18 +11,16 @@
 // rethrown by next() for that batch; with skip the sample is left out of its
 // batch and listed in bad_samples().
 #include <algorithm>
-#include <condition_variable>
 #include <cstdint>
 #include <exception>
 #include <functional>
-#include <map>
 #include <mutex>
 #include <optional>
-#include <thread>
 #include <vector>
 
 #include "mssplace/core/error.hpp"
 #include "mssplace/core/rng.hpp"
+#include "mssplace/data/prefetch.hpp"
 #include "mssplace/data/sample.hpp"
 
 namespace mssplace::data {
@@ -59,45 +58,21 @@ class PrefetchLoader {
   using LoadFn = std::function<Item(index_t index, Rng& rng)>;
 
   PrefetchLoader(LoadFn load, std::vector<std::vector<index_t>> batches, LoaderOptions o = {})
-      : load_(std::move(load)), batches_(std::move(batches)), opt_(o) {
-    MSSPLACE_CHECK(opt_.queue >= 1 && opt_.workers >= 0, ValueError, "PrefetchLoader: queue ", opt_.queue,
-                   ", workers ", opt_.workers);
-    for (int w = 0; w < opt_.workers; ++w) threads_.emplace_back([this] { work(); });
-  }
-  PrefetchLoader(const PrefetchLoader&) = delete;
-  PrefetchLoader& operator=(const PrefetchLoader&) = delete;
-  ~PrefetchLoader() {
-    {
-      std::lock_guard<std::mutex> lk(mu_);
-      stop_ = true;
-    }
-    cv_.notify_all();
-    for (auto& t : threads_) t.join();
-  }
+      : load_(std::move(load)), batches_(std::move(batches)), opt_(check(o)),
+        ahead_([this](std::size_t b) { return load_batch(b); }, batches_.size(), {.workers = o.workers, .queue = o.queue}) {}
 
   index_t num_batches() const { return static_cast<index_t>(batches_.size()); }
 
   /// The next batch in order, or nullopt after the last one.
   std::optional<std::vector<Item>> next() {
-    std::unique_lock<std::mutex> lk(mu_);
-    if (consumed_ >= batches_.size()) return std::nullopt;
-    const std::size_t b = consumed_;
-    if (threads_.empty()) {
-      lk.unlock();
-      Slot s = load_batch(b);
-      lk.lock();
-      ready_[b] = std::move(s);
-    } else {
-      cv_.wait(lk, [&] { return ready_.count(b) > 0; });
+    std::optional<Slot> s = ahead_.next();
+    if (!s) return std::nullopt;
+    {
+      std::lock_guard<std::mutex> lk(mu_);
+      for (auto& bs : s->bad) bad_.push_back(std::move(bs));
     }
-    Slot s = std::move(ready_[b]);
-    ready_.erase(b);
-    ++consumed_;
-    for (auto& bs : s.bad) bad_.push_back(std::move(bs));
-    lk.unlock();
-    cv_.notify_all();
-    if (s.error) std::rethrow_exception(s.error);
-    return std::move(s.items);
+    if (s->error) std::rethrow_exception(s->error);
+    return std::move(s->items);
   }
 
   /// Samples left out so far (skip policy), in batch order.
@@ -110,10 +85,15 @@ class PrefetchLoader {
   struct Slot {
     std::vector<Item> items;
     std::vector<BadSample> bad;
-    std::exception_ptr error;
+    std::exception_ptr error;  // the batch's first error under BadSamplePolicy::fail
   };
 
-  Slot load_batch(std::size_t b) {
+  static LoaderOptions check(const LoaderOptions& o) {
+    MSSPLACE_CHECK(o.queue >= 1 && o.workers >= 0, ValueError, "PrefetchLoader: queue ", o.queue, ", workers ", o.workers);
+    return o;
+  }
+
+  Slot load_batch(std::size_t b) const {
     Slot s;
     const auto& ids = batches_[b];
     for (std::size_t j = 0; j < ids.size(); ++j) {
@@ -134,36 +114,12 @@ class PrefetchLoader {
     return s;
   }
 
-  void work() {
-    for (;;) {
-      std::size_t b;
-      {
-        std::unique_lock<std::mutex> lk(mu_);
-        cv_.wait(lk, [&] {
-          return stop_ || claimed_ >= batches_.size() || claimed_ < consumed_ + static_cast<std::size_t>(opt_.queue);
-        });
-        if (stop_ || claimed_ >= batches_.size()) return;
-        b = claimed_++;
-      }
-      Slot s = load_batch(b);
-      {
-        std::lock_guard<std::mutex> lk(mu_);
-        ready_[b] = std::move(s);
-      }
-      cv_.notify_all();
-    }
-  }
-
   LoadFn load_;
   std::vector<std::vector<index_t>> batches_;
   LoaderOptions opt_;
   mutable std::mutex mu_;
-  std::condition_variable cv_;
-  std::map<std::size_t, Slot> ready_;
-  std::size_t claimed_ = 0, consumed_ = 0;
-  bool stop_ = false;
   std::vector<BadSample> bad_;
-  std::vector<std::thread> threads_;
+  Prefetcher<Slot> ahead_;  // last: its threads call load_batch, which reads the members above
 };
 
 /// A loader over any dataset with `PlaceSample get(index_t) const`; `transform`

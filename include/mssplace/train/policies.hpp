@@ -4,8 +4,8 @@
 //   TrainingTask  Batch load(rows, rng); Var<T> forward(ctx, batch); optional double validate(),
 //                 Batch slice(batch, begin, end) (the multi-stage step)
 //   TrainableModel  visit_parameters (what the optimiser steps and the checkpoints hold)
-// The checks are static_asserts in the Trainer, so that a type missing a member is
-// reported by the slot's name and the member it needs.
+// Each has a check_<name>() whose static_asserts say what a type lacks (the Trainer
+// calls these, as it calls the contracts' checks for its policies).
 #include <concepts>
 #include <type_traits>
 #include <vector>
@@ -32,6 +32,12 @@ static_assert(check_place_masks<RadiusMasks>());
 /// The trained model: its parameters are what the optimiser steps and the checkpoints hold.
 template <class M>
 concept TrainableModel = HasParameters<M>;
+template <class M>
+constexpr bool check_trainable_model() {
+  static_assert(TrainableModel<M>, "Trainer: the model needs `template <class V> void visit_parameters(V& v)` "
+                                   "calling v(name, Param<T>&) for each parameter");
+  return TrainableModel<M>;
+}
 
 /// The batch type a task's load() returns.
 template <class Task>
@@ -49,8 +55,19 @@ concept HasBatchForward = HasLoad<Task> && requires(Task& t, Context<T>& ctx, co
 /// What fit() trains on: rows -> a batch (augmented from rng), a batch -> descriptors [B, D].
 template <class Task, class T = float>
 concept TrainingTask = HasLoad<Task> && HasBatchForward<Task, T>;
+template <class Task, class T = float>
+constexpr bool check_training_task() {
+  static_assert(HasLoad<Task>, "Trainer::fit: the task needs `Batch load(const std::vector<index_t>& rows, Rng& rng)` "
+                               "(the rows' batch, augmentations drawn from rng)");
+  static_assert(HasBatchForward<Task, T>, "Trainer::fit: the task needs `Var<T> forward(Context<T>& ctx, const Batch& batch)` "
+                                          "(descriptors [B, D] of the batch load() returned, T the trainer's scalar)");
+  return TrainingTask<Task, T>;
+}
 
 namespace detail {
+template <class>
+inline constexpr bool always_false = false;  ///< a static_assert that fires only when its template is instantiated
+
 /// Whether the task validates: a `validate` member function, or a std::function that is set.
 template <class Task>
 bool task_validates(const Task& t) {

@@ -38,7 +38,7 @@
 #include <vector>
 
 #include "mssplace/contracts/metric_learning.hpp"
-#include "mssplace/data/loader.hpp"
+#include "mssplace/data/prefetch.hpp"
 #include "mssplace/io/state_dict.hpp"
 #include "mssplace/loss/triplet_margin.hpp"
 #include "mssplace/mining/batch_hard.hpp"
@@ -56,7 +56,7 @@ namespace mssplace {
 
 struct TrainerOptions {
   int epochs = 80;
-  std::vector<int> milestones{40, 60};  ///< the default schedule (MultiStepSchedule): lr *= gamma after these epochs
+  std::vector<int> milestones{40, 60};  ///< the default schedule (optim::MultiStepLR): lr *= gamma after these epochs
   double gamma = 0.1;                   ///< (a schedule given to the Trainer replaces both)
   std::uint64_t seed = 3121999;
   std::string out_dir;                  ///< where log.jsonl, best/last checkpoints go ("" = nowhere)
@@ -103,28 +103,25 @@ struct TrainingHooks {
 
 template <class Model, class Opt, class BS = DynamicBatchSize, class MinerT = BatchHardMiner,
           class Loss = TripletMarginLoss<>, class Dist = EuclideanDistance, class Masks = RadiusMasks,
-          class SamplerT = PairSampler, class Sched = MultiStepSchedule, class T = optimizer_scalar_t<Opt>>
+          class SamplerT = PairSampler, class Sched = optim::MultiStepLR, class T = optimizer_scalar_t<Opt>>
 class Trainer {
-  // One check per slot, each naming what the type lacks (docs/policies.md shows a minimal one of each).
-  static_assert(TrainableModel<Model>, "Trainer: the model needs `template <class V> void visit_parameters(V& v)` "
-                                       "calling v(name, Param<T>&) for each parameter");
-  static_assert(Optimizer<Opt>, "Trainer: the optimiser needs step(), zero_grad(), set_lr(double) and `double lr() const`");
-  static_assert(BatchSizePolicy<BS>, "Trainer: the batch-size policy needs `index_t initial() const` and "
-                                     "`index_t next(index_t current, double mean_non_zero_rate) const`");
-  static_assert(Miner<MinerT>, "Trainer: the miner needs `Triplets mine(const Tensor<float>& distances, const BatchMasks&)`");
-  static_assert(TripletLoss<Loss>, "Trainer: the loss needs `LossResult<float> operator()(const Var<float>& descriptors, "
-                                   "const Triplets&) const`");
-  static_assert(HasDistanceMatrix<Dist>, "Trainer: the distance needs `Tensor<T> matrix(const Tensor<T>& descriptors) const` "
-                                         "(the detached [B, B] matrix the miner reads)");
-  static_assert(PlaceMasks<Masks>, "Trainer: the masks policy needs `BatchMasks operator()(const std::vector<Position>&) const`");
-  static_assert(Sampler<SamplerT>, "Trainer: the sampler needs `SampledEpoch epoch(const NeighbourIndex&, const SamplerRequest&) const`");
-  static_assert(Schedule<Sched>, "Trainer: the schedule needs `double lr(int epoch, double base_lr) const`");
+  // One check per slot: the contracts' check_<name>() (contracts/metric_learning.hpp, train/policies.hpp) say what a
+  // type lacks, requirement by requirement (docs/policies.md shows a minimal one of each).
+  static_assert(check_trainable_model<Model>());
+  static_assert(check_optimizer<Opt>());
+  static_assert(check_batch_size_policy<BS>());
+  static_assert(check_miner<MinerT>());
+  static_assert(check_triplet_loss<Loss>());
+  static_assert(check_distance_matrix<Dist>());  // the trainer reads only the detached matrix
+  static_assert(check_place_masks<Masks>());
+  static_assert(check_sampler<SamplerT>());
+  static_assert(check_schedule<Sched>());
   static_assert(std::is_floating_point_v<T>, "Trainer: the scalar type must be float or double");
 
  public:
   using scalar_type = T;
 
-  /// The default distance, masks and sampler; the schedule from o.milestones and o.gamma when it is a MultiStepSchedule.
+  /// The default distance, masks and sampler; the schedule from o.milestones and o.gamma when it is optim::MultiStepLR.
   Trainer(Model& model, Opt& opt, BS bs = {}, MinerT miner = {}, Loss loss = {}, TrainerOptions o = {})
       : Trainer(model, opt, bs, miner, loss, o, Dist{}, Masks{}, SamplerT{}, default_schedule(o)) {}
   /// Every policy given.
@@ -146,10 +143,10 @@ class Trainer {
   Collective& comm() const { return o_.collective ? *o_.collective : local_collective(); }
   bool writes() const { return !o_.out_dir.empty() && comm().rank() == 0; }
 
-  /// Trains epochs epoch()+1 .. options().epochs over the places at `positions`.
+  /// Trains epochs epoch()+1 .. options().epochs over the places at `positions`. The task is trained in place
+  /// (it holds or reaches the model the optimiser steps), so it is taken by non-const reference.
   template <class Task>
   void fit(const std::vector<Position>& positions, Task& task) {
-    check_task<Task>();
     check_ranks_agree(comm(), o_.run_hash);  // different configurations or data: every rank stops
     sync_from_root();
     NeighbourIndex index(positions);
@@ -159,16 +156,24 @@ class Trainer {
     }
     while (pos_.epoch < o_.epochs) run_epoch(index, positions, task);
   }
-  template <class Task>
-  void fit(const std::vector<Position>& positions, const Task& task) {
-    Task copy = task;  // TrainingHooks: copies of the std::functions, which share what they capture
+  /// TrainingHooks may be const or a temporary: a copy's std::functions share what they capture.
+  template <class Batch, class U>
+  void fit(const std::vector<Position>& positions, const TrainingHooks<Batch, U>& hooks) {
+    TrainingHooks<Batch, U> copy = hooks;
     fit(positions, copy);
+  }
+  /// Any other const task (or temporary) would be copied with the model it holds, and the copy trained.
+  template <class Task>
+  void fit(const std::vector<Position>&, const Task&) {
+    static_assert(detail::always_false<Task>, "Trainer::fit: pass the task as a non-const lvalue (a const task or a "
+                                              "temporary would be copied, and a model it holds by value with it: the "
+                                              "copy would be trained); const is fine only for TrainingHooks");
   }
 
   /// Runs one epoch (from the saved step when resuming mid-epoch) and returns its log line.
   template <class Task>
   EpochLog run_epoch(const NeighbourIndex& index, const std::vector<Position>& positions, Task& task) {
-    check_task<Task>();
+    static_assert(check_training_task<Task, T>());  // the one check of the task (fit() reaches it through here)
     const int e = pos_.epoch + 1;
     opt_.set_lr(lr_for_epoch(e));
     const SampledEpoch sampled = sampler_.epoch(index, {.batch_size = pos_.batch_size, .max_batches = o_.max_batches_per_epoch,
@@ -187,19 +192,19 @@ class Trainer {
                      static_cast<long long>(batches.size()));
     const auto t0 = std::chrono::steady_clock::now();
     const double seconds_before = pos_.seconds, comm_before = comm().seconds();
-    // Batch b is loaded with its own Rng (seed, e, b + 1), on the loader's thread when prefetching:
+    // Batch b is loaded with its own Rng (seed, e, b + 1), on the prefetcher's thread when prefetching:
     // the same batches whatever the timing, loading overlapping the previous steps.
-    std::vector<std::vector<index_t>> order;
-    for (std::size_t b = static_cast<std::size_t>(pos_.step); b < batches.size(); ++b) order.push_back({static_cast<index_t>(b)});
     using Batch = task_batch_t<Task>;
-    data::PrefetchLoader<Batch> loader(
-        [&](index_t b, Rng&) {
+    const auto first = static_cast<std::size_t>(pos_.step);
+    data::Prefetcher<Batch> loader(
+        [&](std::size_t k) {
+          const std::size_t b = first + k;
           Rng rng(mix_seed(o_.seed, static_cast<std::uint64_t>(e), static_cast<std::uint64_t>(b) + 1));
-          return task.load(batches[static_cast<std::size_t>(b)], rng);
+          return task.load(batches[b], rng);
         },
-        std::move(order), {.workers = o_.prefetch > 0 ? 1 : 0, .queue = std::max(1, o_.prefetch)});
-    for (std::size_t b = static_cast<std::size_t>(pos_.step); b < batches.size(); ++b) {
-      Batch batch = std::move(loader.next()->front());
+        batches.size() - first, {.workers = o_.prefetch > 0 ? 1 : 0, .queue = std::max(1, o_.prefetch)});
+    for (std::size_t b = first; b < batches.size(); ++b) {
+      Batch batch = std::move(*loader.next());
       const StepStats s = step(batch, batches[b], positions, task, e, b, batches.size());
       pos_.sum_loss += s.loss;
       pos_.sum_rate += s.non_zero_rate;
@@ -276,16 +281,8 @@ class Trainer {
 
  private:
   static Sched default_schedule(const TrainerOptions& o) {
-    if constexpr (std::is_same_v<Sched, MultiStepSchedule>) return MultiStepSchedule{o.milestones, o.gamma};
+    if constexpr (std::is_same_v<Sched, optim::MultiStepLR>) return optim::MultiStepLR{o.milestones, o.gamma};
     else return Sched{};
-  }
-
-  template <class Task>
-  static constexpr void check_task() {
-    static_assert(HasLoad<Task>, "Trainer::fit: the task needs `Batch load(const std::vector<index_t>& rows, Rng& rng)` "
-                                 "(the rows' batch, augmentations drawn from rng)");
-    static_assert(HasBatchForward<Task, T>, "Trainer::fit: the task needs `Var<T> forward(Context<T>& ctx, const Batch& batch)` "
-                                            "(descriptors [B, D] of the batch load() returned, T the trainer's scalar)");
   }
 
   template <class Task>
