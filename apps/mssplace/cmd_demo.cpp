@@ -142,11 +142,16 @@ void run(const Args& a) {
     } else {
       const auto test_ds = data::open_oxford(world, dataset_options(c, "test"), 0);
       desc[b.name] = with_task(BuiltinTasks{}, b.modality, [&]<class Tk>(std::type_identity<Tk>) {
-        Rng rng(0);
-        Tk task(c.task_settings(), rng);
-        io::load_state_dict(task.model, r.best_weights);
-        if constexpr (requires { task.load_extra(r.best_weights, ""); }) task.load_extra(r.best_weights, "");
-        return describe(task, test_ds);
+        if constexpr (!reads_place_dataset<Tk>) {
+          fail<ValueError>("demo: the ", Tk::name, " modality does not read the synthetic world");
+          return Tensor<float>();
+        } else {
+          Rng rng(0);
+          Tk task(c.task_settings(), rng);
+          io::load_state_dict(task.model, r.best_weights);
+          if constexpr (requires { task.load_extra(r.best_weights, ""); }) task.load_extra(r.best_weights, "");
+          return describe(task, test_ds);
+        }
       });
     }
     weights[b.name] = r.best_weights;

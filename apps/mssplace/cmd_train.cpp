@@ -1,5 +1,7 @@
 // mssplace train: trains one MSSPlace branch (lidar, image, semantic or text)
-// on a dataset in the OpenPlaceRecognition Oxford layout, writing
+// on a dataset in the OpenPlaceRecognition Oxford layout, or the bev branch on
+// KITTI-BEV sequences (--dataset kitti-bev, the bev recipe's defaults), all through
+// the same generic recipe, writing
 // OUT/log.jsonl (one JSON object per epoch), OUT/best.safetensors and
 // OUT/last.safetensors (weights loadable by `mssplace infer`), and
 // OUT/last.train.safetensors (weights, optimiser state and run position, for
@@ -55,16 +57,17 @@ std::vector<std::string> split_list(const std::string& s) {
 }
 
 // kitti-bev: the bev recipe (BevTrainConfig's defaults unless a flag was given).
-void run_bev(const Args& a, const CLI::App& app) {
+void run_bev(const Args& a, const CLI::App& app, mssplace::Collective* comm) {
   using namespace mssplace;
-  MSSPLACE_CHECK(!app.count("--modality") || a.modality == "bev", ValueError, "train --dataset kitti-bev trains the bev ",
-                 "modality, not --modality ", a.modality);
+  MSSPLACE_CHECK(!app.count("--modality") || a.modality == "bev" || a.modality == "bev-netvlad", ValueError,
+                 "train --dataset kitti-bev trains the bev modality, not --modality ", a.modality);
   if (a.threads > 0) set_num_threads(a.threads);
   BevTrainConfig c = a.bev;
+  if (a.modality == "bev-netvlad") c.head = "netvlad";
   c.root = a.data;
   c.sequences = split_list(a.sequences);
   c.out_dir = a.out;
-  c.progress = !a.quiet;
+  c.progress = !a.quiet && (!comm || comm->rank() == 0);
   TerminalProgress bar;
   c.progress_sink = &bar;
   c.seed = a.seed;
@@ -77,8 +80,13 @@ void run_bev(const Args& a, const CLI::App& app) {
   if (app.count("--weight-decay")) c.weight_decay = a.wd;
   if (app.count("--batch-size")) c.batch_size = a.batch;
   if (app.count("--batch-limit")) c.batch_limit = a.limit;
-  MSSPLACE_CHECK(a.resume.empty(), ValueError, "train --dataset kitti-bev: --resume is not supported for bev yet");
+  c.resume = a.resume;
+  c.chunk = a.chunk >= 0 ? a.chunk : 0;  // bev frames are small: one pass unless --chunk
+  c.checkpoint_every = a.checkpoint_every;
+  if (app.count("--prefetch")) c.prefetch = a.prefetch;
+  c.collective = comm;
   auto r = train_bev(c);
+  if (comm && comm->rank() != 0) return;
   std::printf("trained bev on %s (%d epochs): best held-out Recall@1 %.4f; weights %s\n", a.sequences.c_str(), r.epochs,
               r.best_val_recall_at_1, r.best_weights.c_str());
 }
@@ -86,8 +94,7 @@ void run_bev(const Args& a, const CLI::App& app) {
 void train(const Args& a, const CLI::App& app, mssplace::Collective* comm) {
   using namespace mssplace;
   if (a.dataset == "kitti-bev") {
-    MSSPLACE_CHECK(!comm, ValueError, "train --dataset kitti-bev: data-parallel (mpirun) training of the bev modality is not available yet");
-    return run_bev(a, app);
+    return run_bev(a, app, comm);
   }
   MSSPLACE_CHECK(a.dataset == "oxford" || a.dataset == "nclt", ValueError, "train --dataset ", a.dataset,
                  ": training on raw KITTI scans is not available yet (use kitti-bev, oxford or nclt)");
@@ -159,11 +166,12 @@ mssplace::cli::Register reg{{"train", "Train one branch (lidar, image, semantic,
                              [](CLI::App& app) {
                                auto a = std::make_shared<Args>();
                                app.add_option("--data,-d", a->data, "dataset root (train.csv, test.csv, tracks)")->required();
-                               std::vector<std::string> modalities = mssplace::task_names(mssplace::BuiltinTasks{});
-                               modalities.push_back("bev");
+                               const std::vector<std::string> modalities = mssplace::task_names(mssplace::BuiltinTasks{});
                                std::string help;
-                               for (const auto& n : mssplace::task_names(mssplace::BuiltinTasks{}, false)) help += n + " | ";
-                               app.add_option("--modality,-m", a->modality, help + "bev (kitti-bev)")->check(CLI::IsMember(modalities));
+                               for (const auto& n : mssplace::task_names(mssplace::BuiltinTasks{}, false))
+                                 help += (help.empty() ? "" : " | ") + n;
+                               app.add_option("--modality,-m", a->modality, help + " (bev: with --dataset kitti-bev)")
+                                   ->check(CLI::IsMember(modalities));
                                app.add_option("--cameras", a->cameras, "camera set F, F+B, L+R, A or a comma list of names")
                                    ->capture_default_str();
                                app.add_option("--epochs", a->epochs, "epochs")->capture_default_str();

@@ -215,12 +215,17 @@ Tensor<float> describe_task(const SourceArgs& a, const LoadedWeights& w) {
       });
     }
   }
-  UnimodalConfig c;
-  c.modality = std::string(Tk::name);
-  c.root = a.data;
-  c.dataset = a.dataset;
-  c.cameras = cams;
-  return describe(task, open_dataset<TaskList<Tk>>(c, a.split));
+  if constexpr (!reads_place_dataset<Tk>) {
+    fail<ValueError>(a.weights, ": ", Tk::name, " weights describe BEV images (--dataset kitti-bev, --images or --clouds)");
+    return Tensor<float>();
+  } else {
+    UnimodalConfig c;
+    c.modality = std::string(Tk::name);
+    c.root = a.data;
+    c.dataset = a.dataset;
+    c.cameras = cams;
+    return describe(task, open_dataset<TaskList<Tk>>(c, a.split));
+  }
 }
 
 /// The descriptors of the source with the weights of a task in `Tasks` (the one rc.modality names).
@@ -228,8 +233,8 @@ template <class... Ts>
 Tensor<float> describe_with_task(const SourceArgs& a, const LoadedWeights& w, TaskList<Ts...> tasks) {
   const io::RunConfig& rc = w.config;
   const std::vector<std::string> uni = task_names(tasks);
-  std::string names = "bev";
-  for (const auto& n : task_names(tasks, false)) names += ", " + n;
+  std::string names;
+  for (const auto& n : task_names(tasks, false)) names += (names.empty() ? "" : ", ") + n;
   MSSPLACE_CHECK(std::find(uni.begin(), uni.end(), rc.modality) != uni.end(), ValueError, a.weights, ": modality '",
                  rc.modality, "' cannot be described here (", names, " branch weights)");
   return with_task(tasks, rc.modality, [&]<class Tk>(std::type_identity<Tk>) { return describe_task<Tk>(a, w); });

@@ -152,4 +152,21 @@ TEST_SUITE("apps") {
     CHECK(before == std::make_pair(1L, 0L));  // the epoch-1 checkpoint, complete
     CHECK_FALSE(tmp_left);                     // the failed write removed its temporary file
   }
+
+  TEST_CASE("train --dataset kitti-bev --resume: one epoch, resumed for a second, is bitwise the two-epoch run") {
+    const std::string root = testing::shared_data("bevplace_kitti_bev/KITTI");
+    if (root.empty()) {
+      MESSAGE("skipped: ../shared/data/bevplace_kitti_bev/KITTI is absent");
+      return;
+    }
+    const fs::path full = scratch() / "bev_full", cut = scratch() / "bev_cut";
+    Exit e = run(bev_train_args(full, root, 2));
+    REQUIRE_MESSAGE(e.rc == 0, e.log);
+    e = run(bev_train_args(cut, root, 1));
+    REQUIRE_MESSAGE(e.rc == 0, e.log);
+    e = run(bev_train_args(cut, root, 2, {"--resume", (cut / "last").string()}));
+    REQUIRE_MESSAGE(e.rc == 0, e.log);
+    CHECK(all_values(cut / "last.safetensors") == all_values(full / "last.safetensors"));
+    CHECK(losses(cut / "log.jsonl") == losses(full / "log.jsonl"));
+  }
 }

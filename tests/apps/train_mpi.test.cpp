@@ -85,6 +85,27 @@ TEST_SUITE("apps") {
     check_two_ranks_match_chunks("image", "image");
   }
 
+  TEST_CASE("mpirun -np 2 train --dataset kitti-bev: the parameters and losses of one process with --chunk 8 after three steps") {
+    const std::string root = testing::shared_data("bevplace_kitti_bev/KITTI");
+    if (root.empty()) {
+      MESSAGE("skipped: ../shared/data/bevplace_kitti_bev/KITTI is absent");
+      return;
+    }
+    const fs::path two = scratch() / "mpi2_bev", one = scratch() / "mpi1_bev";
+    auto args = bev_train_args(two, root, 1);
+    args.erase(args.begin());  // mpirun takes the program first
+    Exit e = run(mpirun(2) + std::vector<std::string>{MSSPLACE_CLI} + args, 180);
+    REQUIRE_MESSAGE(e.rc == 0, e.log);
+    e = run(bev_train_args(one, root, 1, {"--chunk", "8"}), 180);
+    REQUIRE_MESSAGE(e.rc == 0, e.log);
+    const double d = max_param_rel_diff(two / "last.safetensors", one / "last.safetensors");
+    MESSAGE("bev: max relative difference of the learnable parameters: " << d);
+    CHECK(d <= 1e-5);
+    const auto l2 = losses(two / "log.jsonl"), l1 = losses(one / "log.jsonl");
+    REQUIRE(l2.size() == 1);
+    CHECK(l2[0] == doctest::Approx(l1[0]).epsilon(1e-6));
+  }
+
   TEST_CASE("mpirun: a run saved by one process resumes on two ranks (and the reverse) with the same result") {
     const fs::path ref = scratch() / "mpi_ref", a = scratch() / "mpi_a", b = scratch() / "mpi_b";
     Exit e = run(batch16(ref, 2, {"--chunk", "8"}));

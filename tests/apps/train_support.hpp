@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "apps/cli_run.hpp"
+#include "support/testing.hpp"
 
 namespace train_test {
 namespace fs = std::filesystem;
@@ -108,6 +109,18 @@ inline std::vector<std::string> train_args(const fs::path& out, int epochs, cons
   std::vector<std::string> a{MSSPLACE_CLI, "train", "-d", tiny_world().string(), "-m", "text", "--fixed-batch",
                              "--batch-size", "8", "--epochs", std::to_string(epochs), "--threads", "1", "-q",
                              "--out", out.string()};
+  a.insert(a.end(), extra.begin(), extra.end());
+  return a;
+}
+
+/// A tiny `train --dataset kitti-bev` run on sequence 06 under `root` (the real KITTI-BEV frames): 12 x 32 polar
+/// input, every 4th frame, 3 batches of 16 per epoch.
+inline std::vector<std::string> bev_train_args(const fs::path& out, const std::string& root, int epochs,
+                                               const std::vector<std::string>& extra = {}) {
+  std::vector<std::string> a{MSSPLACE_CLI, "train", "--dataset", "kitti-bev", "-d", root, "--sequences", "06",
+                             "--polar-rings", "12", "--polar-sectors", "32", "--frame-stride", "4", "--val-stride", "12",
+                             "--epochs", std::to_string(epochs), "--milestones", "1", "--max-batches", "3",
+                             "--batch-size", "16", "--fixed-batch", "--threads", "1", "-q", "--out", out.string()};
   a.insert(a.end(), extra.begin(), extra.end());
   return a;
 }

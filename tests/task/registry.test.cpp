@@ -21,6 +21,10 @@ data::PlaceBatch toy_batch(std::string_view m, int b, const std::vector<std::str
       for (index_t k = 0; k < c.numel(); ++k) c[k] = static_cast<float>(rng.uniform(-0.3, 0.3));
       pb.clouds.push_back(c);
     }
+  } else if (m.starts_with("bev")) {
+    Tensor<float> t({b, 1, 48, 64});
+    for (index_t k = 0; k < t.numel(); ++k) t[k] = static_cast<float>(rng.uniform(0, 1));
+    pb.images["bev"] = t;
   } else if (m == "text") {
     for (const auto& cam : cams)
       for (int i = 0; i < b; ++i) pb.texts[cam].push_back("house number " + std::to_string(i) + " with trees");
@@ -71,10 +75,14 @@ TEST_SUITE("task") {
 
 
   TEST_CASE("the registry: names, aliases and an unknown modality") {
-    CHECK(task_names(BuiltinTasks{}) == std::vector<std::string>{"lidar", "cloud", "image", "semantic", "text"});
+    CHECK(task_names(BuiltinTasks{}) ==
+          std::vector<std::string>{"lidar", "cloud", "image", "semantic", "text", "bev", "bev-netvlad"});
+    CHECK(with_task(BuiltinTasks{}, "bev-netvlad", []<class Tk>(std::type_identity<Tk>) {
+            return std::is_same_v<Tk, BevTask<BevNetVladModel<float>>> && !reads_place_dataset<Tk>;
+          }));
     CHECK(with_task(BuiltinTasks{}, "cloud", []<class Tk>(std::type_identity<Tk>) { return std::string(Tk::name); }) == "lidar");
     CHECK(with_task(BuiltinTasks{}, "text", []<class Tk>(std::type_identity<Tk>) { return Tk::dim; }) == 128);
     CHECK_THROWS_WITH_AS(with_task(BuiltinTasks{}, "radar", []<class Tk>(std::type_identity<Tk>) {}),
-                         "unknown modality 'radar' (expected lidar, image, semantic or text)", ValueError);
+                         "unknown modality 'radar' (expected lidar, image, semantic, text, bev or bev-netvlad)", ValueError);
   }
 }

@@ -4,6 +4,7 @@
 #include <doctest/doctest.h>
 
 #include <filesystem>
+#include <mssplace/core/parallel.hpp>
 #include <mssplace/io/state_dict.hpp>
 #include <mssplace_app/recipes/bev.hpp>
 #include <unistd.h>
@@ -12,6 +13,14 @@
 
 using namespace mssplace;
 namespace fs = std::filesystem;
+
+namespace {
+struct ThreadsGuard {
+  int before = num_threads();
+  explicit ThreadsGuard(int n) { set_num_threads(n); }
+  ~ThreadsGuard() { set_num_threads(before); }
+};
+}  // namespace
 
 TEST_CASE("bev: held-out split of the training sequences") {
   const std::string root = testing::shared_data("bevplace_kitti_bev/KITTI");
@@ -79,4 +88,52 @@ TEST_CASE("bev: a tiny training run writes weights with the run configuration") 
   other.modality = "semantic";
   CHECK_THROWS_WITH_AS(bev_input_options(other), doctest::Contains("not a bev model"), IoError);
   fs::remove_all(out);
+}
+
+TEST_CASE("bev: a run resumed from last continues bit for bit like the uninterrupted one") {
+  const std::string root = testing::shared_data("bevplace_kitti_bev/KITTI");
+  if (root.empty()) {
+    MESSAGE("skipped: ../shared/data/bevplace_kitti_bev/KITTI is absent");
+    return;
+  }
+  const fs::path dir = fs::temp_directory_path() / ("mssplace_bev_resume_" + std::to_string(::getpid()));
+  ThreadsGuard one_thread(1);  // OpenMP reductions add in thread order: bitwise comparisons need one thread
+  auto run = [&](const fs::path& out, int epochs, const std::string& resume) {
+    BevTrainConfig c;
+    c.root = root;
+    c.sequences = {"06"};
+    c.input = {.pool = 1, .polar_rings = 12, .polar_sectors = 32};
+    c.frame_stride = 4;
+    c.val_stride = 12;
+    c.epochs = epochs;
+    c.milestones = {1};  // the resumed epoch has another learning rate
+    c.max_batches_per_epoch = 2;
+    c.batch_size = 8;
+    c.progress = false;
+    c.out_dir = out.string();
+    c.resume = resume;
+    return train_bev(c);
+  };
+  auto weights = [](const fs::path& p) {
+    const auto st = io::SafeTensors::load(p.string());
+    std::vector<float> v;
+    for (const auto& [k, e] : st.tensors) {
+      (void)e;
+      const auto t = st.get<float>(k).to_vector();
+      v.insert(v.end(), t.begin(), t.end());
+    }
+    return v;
+  };
+  const auto full = run(dir / "full", 2, "");
+  run(dir / "cut", 1, "");
+  const auto resumed = run(dir / "cut", 2, (dir / "cut" / "last").string());
+  CHECK(resumed.epochs == 2);
+  CHECK(resumed.history.size() == 1);  // only the second epoch ran in this process
+  CHECK(resumed.history[0].loss == full.history[1].loss);
+  CHECK(resumed.best_val_recall_at_1 == full.best_val_recall_at_1);
+  CHECK(weights(dir / "cut" / "last.safetensors") == weights(dir / "full" / "last.safetensors"));  // bitwise
+  const auto again = run(dir / "again", 2, "");  // the uninterrupted run is itself reproducible (one thread)
+  CHECK(weights(dir / "again" / "last.safetensors") == weights(dir / "full" / "last.safetensors"));
+  CHECK(again.history[1].loss == full.history[1].loss);
+  fs::remove_all(dir);
 }

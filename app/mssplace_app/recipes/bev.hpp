@@ -1,20 +1,17 @@
 #pragma once
-// The bev recipe: trains a bev task (mssplace/task/bev.hpp) with the unimodal trainer
-// (positive pairs within 10 m, batch-hard triplets) over the named KITTI-BEV sequences,
+// The bev recipe: the bev task (mssplace/task/bev.hpp; head "gem" or "netvlad") trained by
+// the generic unimodal recipe (recipes/unimodal.hpp: positive pairs within 10 m,
+// batch-hard triplets, --resume, several ranks) over the named KITTI-BEV sequences,
 // with BEV augmentations; validation and model selection on a held-out part of those
-// same sequences: each sequence's BEVPlace query range is left out of training and
-// evaluated against its database range (eval/frame_protocol.hpp), so no unnamed
-// sequence is ever looked at.
-#include <algorithm>
-#include <functional>
+// same sequences (recipes/bev_source.hpp). BevTrainConfig holds this recipe's defaults
+// (docs/real-data.md).
 #include <string>
 #include <vector>
 
-#include "mssplace/eval/frame_protocol.hpp"
 #include "mssplace/io/run_config.hpp"
-#include "mssplace/optim/adam.hpp"
 #include "mssplace/task/bev.hpp"
-#include "mssplace/train/trainer.hpp"
+#include "mssplace_app/recipes/bev_source.hpp"
+#include "mssplace_app/recipes/unimodal.hpp"
 
 namespace mssplace {
 
@@ -40,65 +37,18 @@ struct BevTrainConfig {
   bool progress = true;
   ProgressSink* progress_sink = nullptr;            ///< where epoch progress goes (the CLI passes its terminal bar)
   index_t eval_batch = 32;
+  std::string resume;                                 ///< checkpoint prefix (OUT/last) to continue from
+  index_t chunk = 0;                                  ///< multi-stage step above this many frames per rank (0 = never)
+  index_t checkpoint_every = 0;                       ///< mid-epoch checkpoints every k batches (0 = epoch ends only)
+  int prefetch = 0;                                   ///< batches loaded ahead on a background thread (0 = none)
+  Collective* collective = nullptr;                   ///< data-parallel ranks (nullptr: one process)
 };
 
-/// Training and validation frames of the named sequences (validation: the held-out query ranges,
-/// plus their database ranges to search in, every val_stride-th frame).
-struct BevSplit {
-  BevFrames train;
-  std::vector<BevFrames> val;                 ///< one per sequence with a protocol
-  std::vector<eval::FrameProtocol> val_protocol;
-};
-
-inline BevSplit bev_split(const BevTrainConfig& c) {
-  MSSPLACE_CHECK(!c.sequences.empty(), ValueError, "train bev: no sequences");
-  MSSPLACE_CHECK(c.val_stride >= 1 && c.frame_stride >= 1, ValueError, "train bev: strides must be >= 1");
-  // Open (and check) every sequence before decoding any image: a broken layout fails fast.
-  std::vector<data::KittiBevSequence> seqs;
-  for (const auto& s : c.sequences) seqs.push_back(data::open_kitti_bev(c.root, s));
-  BevSplit sp;
-  for (std::size_t k = 0; k < seqs.size(); ++k) {
-    const auto& seq = seqs[k];
-    const bool has_protocol = std::find(eval::bevplace_sequences().begin(), eval::bevplace_sequences().end(),
-                                        seq.sequence()) != eval::bevplace_sequences().end();
-    auto images = seq.load_all();
-    const double offset = 1e6 * static_cast<double>(k + 1);  // sequences never neighbour each other
-    eval::FrameProtocol p;
-    if (has_protocol) p = eval::bevplace_protocol(seq.sequence());
-    const bool hold = c.hold_out_queries && has_protocol;
-    BevFrames val;
-    bool first_query = true;
-    eval::FrameProtocol vp = p;
-    vp.name = p.name + "-holdout";
-    for (index_t i = 0; i < seq.size(); ++i) {
-      const bool is_query = hold && i >= p.query_first && i <= p.query_last;
-      Position pos = seq.positions()[static_cast<std::size_t>(i)];
-      if (!is_query && i % c.frame_stride == 0) {
-        sp.train.images.push_back(images[static_cast<std::size_t>(i)]);
-        sp.train.positions.push_back({pos.northing + offset, pos.easting});
-        sp.train.sequence.push_back(seq.sequence());
-        sp.train.frame.push_back(i);
-      }
-      const bool in_db = i >= p.db_first && i <= p.db_last, in_q = i >= p.query_first && i <= p.query_last;
-      if (hold && (in_db || in_q) && i % c.val_stride == 0) {
-        if (in_q && first_query) vp.query_first = val.size(), first_query = false;
-        if (in_db) vp.db_last = val.size();
-        vp.query_last = val.size();
-        val.images.push_back(images[static_cast<std::size_t>(i)]);
-        val.positions.push_back(pos);
-        val.sequence.push_back(seq.sequence());
-        val.frame.push_back(i);
-      }
-    }
-    if (hold) {
-      vp.db_first = 0;
-      sp.val.push_back(std::move(val));
-      sp.val_protocol.push_back(vp);
-    }
-  }
-  MSSPLACE_CHECK(sp.train.size() > 0, ValueError, "train bev: no training frames");
-  return sp;
+inline BevSplitOptions bev_split_options(const BevTrainConfig& c) {
+  return {.root = c.root, .sequences = c.sequences, .hold_out_queries = c.hold_out_queries, .val_stride = c.val_stride,
+          .frame_stride = c.frame_stride};
 }
+inline BevSplit bev_split(const BevTrainConfig& c) { return bev_split(bev_split_options(c)); }
 
 struct BevTrainResult {
   double best_val_recall_at_1 = -1;
@@ -107,74 +57,53 @@ struct BevTrainResult {
   std::string best_weights, last_weights;
 };
 
-/// The configuration stored with BEV weights: what describe/eval need to feed the model the
-/// same inputs (image size after pooling, normalisation pixels / 255, the pool) and where it came from.
+/// The configuration stored with BEV weights of this recipe (what the bev task writes; width x height: the frames').
 inline io::RunConfig bev_run_config(const BevTrainConfig& c, int width = 151, int height = 151) {
   io::RunConfig rc;
-  rc.modality = "bev";
-  const bool polar = c.input.polar();
-  rc.image = io::ImageConfig{polar ? c.input.polar_rings : height / c.input.pool,
-                             polar ? c.input.polar_sectors : width / c.input.pool, {0.0}, {1.0}};
-  rc.bev = {{"source", "bevplace-density-png"}, {"width", width}, {"height", height}, {"pool", c.input.pool},
-            {"polar_rings", c.input.polar_rings}, {"polar_sectors", c.input.polar_sectors}, {"scale", "pixel/255"},
-            {"raster", data::bev_options_to_json(data::BevRasterOptions{})}};  // for raw scans (describe --clouds)
-  rc.dataset = "kitti-bev";
-  std::string seqs;
-  for (const auto& s : c.sequences) seqs += (seqs.empty() ? "" : ",") + s;
-  rc.protocol = "bevplace (positives < 5 m); model selection on the held-out query ranges of " + seqs;
-  rc.extra = {{"head", c.head}, {"sequences", c.sequences}};
+  bev_run_config_into(rc, c.input, c.head, c.sequences, width, height);
   return rc;
 }
 
-/// What the Trainer trains on: a bev task bound to the training frames (a TrainingTask).
-template <class Model>
-struct BevTraining {
-  BevTask<Model>& task;
-  const std::vector<data::Image8>& images;
-  const data::BevAugmentOptions* augment = nullptr;  ///< nullptr: no augmentation
-  std::function<double()> validate;                   ///< empty: no validation split
-  Tensor<float> load(const std::vector<index_t>& rows, Rng& rng) const { return task.load(images, rows, &rng, augment); }
-  Var<float> forward(Context<float>& ctx, const Tensor<float>& b) { return task.forward(ctx, b); }
-};
-
-/// Trains the task's model (a BEV branch) on the named sequences of c.
-template <class Model>
-BevTrainResult train_bev_task(const BevTrainConfig& c, BevTask<Model>& task) {
-  const BevSplit sp = bev_split(c);
-  Model& model = task.model;
-  optim::Adam<float> adam(model, {.lr = c.lr, .weight_decay = c.weight_decay});
-  BevTraining<Model> hooks{task, sp.train.images, c.use_augment ? &c.augment : nullptr, {}};
-  if (!sp.val.empty())
-    hooks.validate = [&]() {
-      double sum = 0;
-      for (std::size_t k = 0; k < sp.val.size(); ++k) {
-        const Tensor<float> d = task.describe(sp.val[k].images, c.eval_batch);
-        sum += eval::evaluate_frames(sp.val[k].positions, d, sp.val_protocol[k]).at(1);
-      }
-      return sum / static_cast<double>(sp.val.size());
-    };
-  TrainerOptions to{.epochs = c.epochs, .milestones = c.milestones, .seed = c.seed, .out_dir = c.out_dir,
-                    .progress = c.progress, .progress_sink = c.progress_sink, .max_batches_per_epoch = c.max_batches_per_epoch, .label = "bev",
-                    .validate_every = c.validate_every};
-  to.metadata[io::RunConfig::metadata_key] = bev_run_config(c, sp.train.images[0].width, sp.train.images[0].height).to_json().dump();
-  BevTrainResult r;
-  auto finish = [&](auto& trainer) {
-    trainer.fit(sp.train.positions, hooks);
-    r.best_val_recall_at_1 = trainer.best_val();
-    r.epochs = trainer.epoch();
-    r.history = trainer.history();
-  };
-  with_batch_size_policy(c.dynamic_batch, c.batch_size, c.batch_limit, [&](auto bs) {
-    Trainer trainer(model, adam, bs, BatchHardMiner{}, TripletMarginLoss<>{}, to);
-    finish(trainer);
-  });
-  if (!c.out_dir.empty()) r.best_weights = c.out_dir + "/best.safetensors", r.last_weights = c.out_dir + "/last.safetensors";
-  return r;
+/// The generic recipe's configuration of this bev run (the task "bev" or "bev-netvlad" by c.head).
+inline UnimodalConfig unimodal_config(const BevTrainConfig& c) {
+  MSSPLACE_CHECK(c.head == "gem" || c.head == "netvlad", ValueError, "unknown bev head '", c.head, "' (expected gem or netvlad)");
+  UnimodalConfig u;
+  u.modality = c.head == "gem" ? "bev" : "bev-netvlad";
+  u.root = c.root;
+  u.dataset = "kitti-bev";
+  u.sequences = c.sequences;
+  u.hold_out_queries = c.hold_out_queries;
+  u.val_stride = c.val_stride;
+  u.frame_stride = c.frame_stride;
+  u.bev_input = c.input;
+  u.bev_augment = c.augment;
+  u.augment = c.use_augment;
+  u.epochs = c.epochs;
+  u.milestones = c.milestones;
+  u.lr = c.lr;
+  u.weight_decay = c.weight_decay;
+  u.batch_size = c.batch_size;
+  u.batch_limit = c.batch_limit;
+  u.dynamic_batch = c.dynamic_batch;
+  u.seed = c.seed;
+  u.out_dir = c.out_dir;
+  u.max_batches_per_epoch = c.max_batches_per_epoch;
+  u.validate_every = c.validate_every;
+  u.progress = c.progress;
+  u.progress_sink = c.progress_sink;
+  u.eval_batch = c.eval_batch;
+  u.resume = c.resume;
+  u.chunk = c.chunk;
+  u.checkpoint_every = c.checkpoint_every;
+  u.prefetch = c.prefetch;
+  u.collective = c.collective;
+  return u;
 }
 
 /// Trains the BEV model of c.head on the named sequences.
 inline BevTrainResult train_bev(const BevTrainConfig& c) {
-  return with_bev_task(c.head, c.input, c.seed, [&](auto& t) { return train_bev_task(c, t); });
+  const UnimodalResult r = train_unimodal(unimodal_config(c));
+  return {r.best_val_ar_at_1, r.epochs, r.history, r.best_weights, r.last_weights};
 }
 
 }  // namespace mssplace

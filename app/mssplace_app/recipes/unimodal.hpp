@@ -5,11 +5,15 @@
 // which model, what to load and how to augment it, how a batch becomes the model's
 // input, its descriptor size and its part of the weights' configuration.
 // train_unimodal<Tasks>(c) picks the task c.modality names from the registry
-// `Tasks` (BuiltinTasks: lidar, image, semantic, text; add yours with
-// BuiltinTasks::with<MyTask>). Per epoch the descriptors of the validation split
+// `Tasks` (BuiltinTasks: lidar, image, semantic, text, bev, bev-netvlad; add yours
+// with BuiltinTasks::with<MyTask>). Per epoch the descriptors of the validation split
 // are computed and AR@1 is evaluated with the OpenPlaceRecognition protocol
 // (eval/recall.hpp); best and last checkpoints go to out_dir (weights with PyTorch
 // names; the text branch also writes out_dir/tfidf.safetensors).
+// A task reads a data::PlaceDataset unless it names another Source (task/task.hpp);
+// for such a source the recipe calls open_task_splits, source_positions,
+// source_fingerprint, has_validation and validate_split, found by argument-dependent
+// lookup (BevFrames: recipes/bev_source.hpp, with BEVPlace's held-out protocol).
 #include <cmath>
 #include <filesystem>
 #include <functional>
@@ -25,6 +29,7 @@
 #include "mssplace/optim/adam.hpp"
 #include "mssplace/task/registry.hpp"
 #include "mssplace/train/trainer.hpp"
+#include "mssplace_app/recipes/bev_source.hpp"
 
 namespace mssplace {
 
@@ -55,8 +60,14 @@ struct UnimodalConfig {
   index_t checkpoint_every = 0;                    ///< mid-epoch checkpoints every k batches (0 = epoch ends only)
   int prefetch = 1;                                ///< batches loaded ahead on a background thread (0 = none)
   Collective* collective = nullptr;                ///< data-parallel ranks (nullptr: one process)
+  // kitti-bev (the bev tasks; recipes/bev.hpp's BevTrainConfig has the bev recipe's defaults)
+  std::vector<std::string> sequences{"02", "05", "06"};  ///< the sequences that train and (held out) validate
+  bool hold_out_queries = true;                    ///< leave each sequence's protocol queries out for validation
+  index_t val_stride = 3, frame_stride = 2;        ///< validate on every k-th held-out frame; train on every k-th frame
+  BevInputOptions bev_input{};                     ///< the network's input
+  data::BevAugmentOptions bev_augment{};           ///< the train split's augmentations
 
-  TaskSettings task_settings() const { return {cameras, voxel, text_components}; }
+  TaskSettings task_settings() const { return {cameras, voxel, text_components, bev_input, bev_augment}; }
 };
 
 struct UnimodalResult {
@@ -68,14 +79,15 @@ struct UnimodalResult {
   Tensor<float> best_val_descriptors;  ///< [N, D] of the validation split at the best epoch (saves a re-run)
 };
 
-namespace detail {
-
-inline std::vector<Position> positions_of(const data::PlaceDataset& ds) {
+inline std::vector<Position> source_positions(const data::PlaceDataset& ds) {
   const Tensor<double> u = ds.utms();
   std::vector<Position> p;
   for (index_t i = 0; i < ds.size(); ++i) p.push_back({u.at(i, 0), u.at(i, 1)});
   return p;
 }
+
+namespace detail {
+
 inline std::vector<eval::Place> places_of(const data::PlaceDataset& ds) {
   std::vector<eval::Place> out;
   const Tensor<double> u = ds.utms();
@@ -90,7 +102,7 @@ inline std::vector<eval::Place> places_of(const data::PlaceDataset& ds) {
 
 /// One batch of the task's modality, augmented (train) or not (eval).
 template <Task Tk>
-data::PlaceBatch load_batch(const Tk& task, const data::PlaceDataset& ds, const std::vector<index_t>& rows, Rng& rng,
+data::PlaceBatch load_batch(const Tk& task, const task_source_t<Tk>& ds, const std::vector<index_t>& rows, Rng& rng,
                             bool augment) {
   std::vector<data::PlaceSample> samples;
   samples.reserve(rows.size());
@@ -107,7 +119,9 @@ data::PlaceDatasetOptions dataset_options(const UnimodalConfig& c, const std::st
   o.subset = subset;
   o.cameras = c.cameras;
   o.clouds = o.images = o.masks = o.texts = false;
-  with_task(Tasks{}, c.modality, [&]<class Tk>(std::type_identity<Tk>) { Tk::select(o); });
+  with_task(Tasks{}, c.modality, [&]<class Tk>(std::type_identity<Tk>) {
+    if constexpr (reads_place_dataset<Tk>) Tk::select(o);
+  });
   return o;
 }
 
@@ -122,7 +136,7 @@ data::PlaceDataset open_dataset(const UnimodalConfig& c, const std::string& subs
 
 /// Descriptors [N, D] of rows [begin, end) of ds (eval mode, no augmentation, no tape).
 template <Task Tk>
-Tensor<float> describe_rows(Tk& task, const data::PlaceDataset& ds, index_t begin, index_t end, index_t batch) {
+Tensor<float> describe_rows(Tk& task, const task_source_t<Tk>& ds, index_t begin, index_t end, index_t batch) {
   return eval::compute_descriptors(end - begin, [&](index_t b, index_t e) {
     std::vector<index_t> rows;
     for (index_t i = begin + b; i < begin + e; ++i) rows.push_back(i);
@@ -136,13 +150,13 @@ Tensor<float> describe_rows(Tk& task, const data::PlaceDataset& ds, index_t begi
 
 /// Descriptors [N, D] of every row of ds.
 template <Task Tk>
-Tensor<float> describe(Tk& task, const data::PlaceDataset& ds, index_t batch = 32) {
+Tensor<float> describe(Tk& task, const task_source_t<Tk>& ds, index_t batch = 32) {
   return describe_rows(task, ds, 0, ds.size(), batch);
 }
 
 /// describe() with the rows split over the ranks and the descriptors gathered (every rank gets all of them).
 template <Task Tk>
-Tensor<float> describe_sharded(Tk& task, const data::PlaceDataset& ds, index_t batch, Collective& comm) {
+Tensor<float> describe_sharded(Tk& task, const task_source_t<Tk>& ds, index_t batch, Collective& comm) {
   if (comm.size() == 1) return describe(task, ds, batch);
   const Slice mine = rank_slice(ds.size(), comm.size(), comm.rank());
   Tensor<float> local = describe_rows(task, ds, mine.begin, mine.end, batch);
@@ -157,7 +171,7 @@ Tensor<float> describe_sharded(Tk& task, const data::PlaceDataset& ds, index_t b
 
 /// The configuration written into the branch's weights (describe / eval / infer read it back).
 template <Task Tk>
-io::RunConfig run_config(const Tk& task, const UnimodalConfig& c, const data::PlaceDataset& train_ds) {
+io::RunConfig run_config(const Tk& task, const UnimodalConfig& c, const task_source_t<Tk>& train_ds) {
   io::RunConfig r;
   r.modality = std::string(Tk::name);
   r.dataset = c.dataset.empty() ? "oxford" : c.dataset;
@@ -166,10 +180,21 @@ io::RunConfig run_config(const Tk& task, const UnimodalConfig& c, const data::Pl
   return r;
 }
 
+/// The rows of a dataset split, as the ranks' hash sees them.
+inline std::string source_fingerprint(const data::PlaceDataset& ds) {
+  std::string s;
+  for (index_t i = 0; i < ds.size(); ++i) {
+    const auto& r = ds.row(i);
+    s += "|" + r.track + "," + r.cloud_path + "," + std::to_string(r.northing) + "," + std::to_string(r.easting);
+    for (const auto& [cam, ts] : r.image_ts) s += "," + cam + "=" + ts;
+  }
+  return s;
+}
+
 /// A hash of everything that must be the same on every rank of a run: the
 /// configuration (less the resume prefix and the communicator) and the rows of both splits.
-template <Task Tk>
-std::uint64_t run_hash(const UnimodalConfig& c, const data::PlaceDataset& train, const data::PlaceDataset& val) {
+template <Task Tk, class Train, class Val>
+std::uint64_t run_hash(const UnimodalConfig& c, const Train& train, const Val& val) {
   std::string s = std::string(Tk::name) + "|" + c.root + "|" + c.val_subset;
   for (const auto& cam : c.cameras) s += "|" + cam;
   for (double v : {c.voxel, c.lr, c.weight_decay, static_cast<double>(c.epochs), static_cast<double>(c.batch_size),
@@ -178,22 +203,33 @@ std::uint64_t run_hash(const UnimodalConfig& c, const data::PlaceDataset& train,
                    static_cast<double>(c.validate_every), static_cast<double>(c.text_components)})
     s += "|" + std::to_string(v);
   for (int m : c.milestones) s += "|m" + std::to_string(m);
-  for (const auto* ds : {&train, &val})
-    for (index_t i = 0; i < ds->size(); ++i) {
-      const auto& r = ds->row(i);
-      s += "|" + r.track + "," + r.cloud_path + "," + std::to_string(r.northing) + "," + std::to_string(r.easting);
-      for (const auto& [cam, ts] : r.image_ts) s += "," + cam + "=" + ts;
-    }
-  std::uint64_t h = 1469598103934665603ULL;  // FNV-1a
-  for (unsigned char ch : s) h = (h ^ ch) * 1099511628211ULL;
-  return h;
+  if constexpr (!reads_place_dataset<Tk>) {  // the bev source's own settings
+    for (const auto& q : c.sequences) s += "|s" + q;
+    for (double v : {static_cast<double>(c.hold_out_queries), static_cast<double>(c.val_stride),
+                     static_cast<double>(c.frame_stride), static_cast<double>(c.bev_input.pool),
+                     static_cast<double>(c.bev_input.polar_rings), static_cast<double>(c.bev_input.polar_sectors),
+                     c.bev_augment.rotation_deg, c.bev_augment.shift_px, c.bev_augment.dropout})
+      s += "|" + std::to_string(v);
+  }
+  return run_hash_of(s + source_fingerprint(train) + source_fingerprint(val));
 }
+
+/// The training and validation splits of the task's source.
+template <Task Tk>
+auto open_splits(const UnimodalConfig& c) {
+  if constexpr (reads_place_dataset<Tk>)
+    return TaskSplits<data::PlaceDataset>{open_dataset<TaskList<Tk>>(c, "train"), open_dataset<TaskList<Tk>>(c, c.val_subset)};
+  else
+    return open_task_splits(std::type_identity<task_source_t<Tk>>{}, c);
+}
+
+inline bool has_validation(const data::PlaceDataset&) { return true; }
 
 /// What the Trainer trains on: a task bound to the training split (a TrainingTask).
 template <Task Tk>
 struct UnimodalTraining {
   Tk& task;
-  const data::PlaceDataset& train;
+  const task_source_t<Tk>& train;
   bool augment = true;
   data::PlaceBatch load(const std::vector<index_t>& rows, Rng& rng) { return load_batch(task, train, rows, rng, augment); }
   Var<float> forward(Context<float>& ctx, const data::PlaceBatch& b) { return task.forward(ctx, b); }
@@ -202,11 +238,23 @@ struct UnimodalTraining {
 };
 
 /// Trains the branch of task Tk; returns the best validation AR@1 and where the checkpoints are.
+/// AR@1 of the validation split with the OpenPlaceRecognition protocol (descriptors sharded over the ranks);
+/// keeps the descriptors of the best epoch in r.
+template <Task Tk>
+double validate_split(Tk& task, const data::PlaceDataset& val, const UnimodalConfig& c, UnimodalResult& r) {
+  Tensor<float> d = describe_sharded(task, val, c.eval_batch, c.collective ? *c.collective : local_collective());
+  const double ar = eval::evaluate(detail::places_of(val), d).ar_at(1);
+  // The trainer keeps `best` on a strict improvement; keep that epoch's descriptors the same way.
+  if (ar > r.best_val_ar_at_1) r.best_val_ar_at_1 = ar, r.best_val_descriptors = std::move(d);
+  return ar;
+}
+
+/// Trains the branch of task Tk; returns the best validation AR@1 and where the checkpoints are.
 template <Task Tk>
 UnimodalResult train_task(const UnimodalConfig& c) {
-  const auto train_ds = open_dataset<TaskList<Tk>>(c, "train");
-  const auto val_ds = open_dataset<TaskList<Tk>>(c, c.val_subset);
-  const std::uint64_t hash = run_hash<Tk>(c, train_ds, val_ds);
+  const auto splits = open_splits<Tk>(c);
+  const auto& train_ds = splits.train;
+  const std::uint64_t hash = run_hash<Tk>(c, splits.train, splits.val);
   io::RunConfig::register_modality(std::string(Tk::name));
   if (c.collective) check_ranks_agree(*c.collective, hash);  // before anything is written
   Rng init(c.seed);
@@ -216,16 +264,9 @@ UnimodalResult train_task(const UnimodalConfig& c) {
   if constexpr (requires { task.prepare(std::declval<const TaskPrepare&>()); })
     task.prepare(TaskPrepare{train_ds, c.out_dir, c.resume, !c.collective || c.collective->rank() == 0});
   optim::Adam<float> adam(task.model, {.lr = c.lr, .weight_decay = c.weight_decay});
-  const auto places = detail::places_of(val_ds);
   UnimodalTraining<Tk> training{task, train_ds, c.augment, {}};
   UnimodalResult r;
-  // The trainer keeps `best` on a strict improvement; keep that epoch's descriptors the same way.
-  training.validate = [&]() {
-    Tensor<float> d = describe_sharded(task, val_ds, c.eval_batch, c.collective ? *c.collective : local_collective());
-    const double ar = eval::evaluate(places, d).ar_at(1);
-    if (ar > r.best_val_ar_at_1) r.best_val_ar_at_1 = ar, r.best_val_descriptors = std::move(d);
-    return ar;
-  };
+  if (has_validation(splits.val)) training.validate = [&]() { return validate_split(task, splits.val, c, r); };
   TrainerOptions to{.epochs = c.epochs, .milestones = c.milestones, .seed = c.seed, .out_dir = c.out_dir,
                     .progress = c.progress, .progress_sink = c.progress_sink, .max_batches_per_epoch = c.max_batches_per_epoch,
                     .label = std::string(Tk::name), .validate_every = c.validate_every,
@@ -235,7 +276,7 @@ UnimodalResult train_task(const UnimodalConfig& c) {
   with_batch_size_policy(c.dynamic_batch, c.batch_size, c.batch_limit, [&](auto bs) {
     Trainer trainer(task.model, adam, bs, BatchHardMiner{}, TripletMarginLoss<>{}, to);
     if (!c.resume.empty()) trainer.resume(c.resume);
-    trainer.fit(detail::positions_of(train_ds), training);
+    trainer.fit(source_positions(train_ds), training);
     // a resumed run's best may predate this process: then there are no matching descriptors
     if (r.best_val_ar_at_1 != trainer.best_val()) r.best_val_descriptors = Tensor<float>();
     r.best_val_ar_at_1 = trainer.best_val();

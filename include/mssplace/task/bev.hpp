@@ -1,12 +1,14 @@
 #pragma once
-// The `bev` task: place recognition from bird's-eye-view density images (KITTI in
-// BEVPlace's layout, data/kitti_bev.hpp), the same task design as task/task.hpp on
-// frames in memory instead of a PlaceDataset (its recipe, with the held-out
-// validation protocol, is app/mssplace_app/recipes/bev.hpp):
+// The `bev` tasks: place recognition from bird's-eye-view density images (KITTI in
+// BEVPlace's layout, data/kitti_bev.hpp), tasks of task/task.hpp whose source is
+// frames in memory (`using Source = BevFrames`) instead of a PlaceDataset; they are
+// registered in BuiltinTasks as "bev" (GeM head) and "bev-netvlad", and the recipe
+// opens their held-out validation split (app/mssplace_app/recipes/bev_source.hpp):
 //   model     BevModel = ImageBranch<ResNet18FPN<1, 256>, GeM, Add>: the semantic branch's
 //             trunk and head on one-channel BEV images (any trunk/head: BevBranch<Backbone, Head>),
 //             or BevNetVladModel (--head netvlad)
-//   load      the rows' images, with the BEV augmentations (data/augment_bev.hpp) on the train split
+//   load      a frame's image, with the BEV augmentations (data/augment_bev.hpp) on the train split,
+//             as the batch's images["bev"] [B, 1, H, W]
 //   input     pixels / 255, optionally averaged over pool x pool blocks (data::bev_to_tensor),
 //             or resampled to polar rings x sectors (data::bev_to_polar)
 //   config    bev_input_options / bev_head read back what the recipe's run configuration stored
@@ -25,6 +27,7 @@
 #include "mssplace/io/run_config.hpp"
 #include "mssplace/layers/netvlad.hpp"
 #include "mssplace/models/image_branch.hpp"
+#include "mssplace/task/task.hpp"
 
 namespace mssplace {
 
@@ -46,19 +49,26 @@ struct BevNetVladModel : ImageBranch<ResNet18FPN<1, 256, T>, NetVLAD<256, 32, T>
   static constexpr index_t dim = 256;
 };
 
-/// The frames of some sequences in memory, with positions kept apart between sequences.
+/// The --head name and the task name of a BEV model (specialise it for another BevBranch).
+template <class M>
+struct bev_head_of;
+template <class T>
+struct bev_head_of<BevModel<T>> {
+  static constexpr std::string_view head = "gem", task = "bev";
+};
+template <class T>
+struct bev_head_of<BevNetVladModel<T>> {
+  static constexpr std::string_view head = "netvlad", task = "bev-netvlad";
+};
+
+/// The frames of some sequences in memory, with positions kept apart between sequences: a bev task's source.
 struct BevFrames {
   std::vector<data::Image8> images;
   std::vector<Position> positions;
   std::vector<std::string> sequence;  ///< per frame
   std::vector<index_t> frame;         ///< per frame: its index in its sequence
+  std::vector<std::string> sequences; ///< the sequences these frames were taken from, in order
   index_t size() const { return static_cast<index_t>(images.size()); }
-};
-
-struct BevInputOptions {
-  int pool = 1;                        ///< average pool x pool pixel blocks before the network (1 = full resolution)
-  int polar_rings = 0, polar_sectors = 0;  ///< > 0: resample to rings x sectors about the centre instead (pool unused)
-  bool polar() const { return polar_rings > 0 && polar_sectors > 0; }
 };
 
 /// One BEV image as the network's input [1, h, w].
@@ -95,6 +105,23 @@ Tensor<float> describe_bev(Model& model, const std::vector<data::Image8>& images
   }, batch);
 }
 
+/// The configuration stored with BEV weights: what describe/eval need to feed the model the same inputs
+/// (image size after pooling or polar resampling, pixels / 255, the pool) and where it came from.
+inline void bev_run_config_into(io::RunConfig& rc, const BevInputOptions& in, std::string_view head,
+                                const std::vector<std::string>& sequences, int width = 151, int height = 151) {
+  rc.modality = "bev";
+  const bool polar = in.polar();
+  rc.image = io::ImageConfig{polar ? in.polar_rings : height / in.pool, polar ? in.polar_sectors : width / in.pool, {0.0}, {1.0}};
+  rc.bev = {{"source", "bevplace-density-png"}, {"width", width}, {"height", height}, {"pool", in.pool},
+            {"polar_rings", in.polar_rings}, {"polar_sectors", in.polar_sectors}, {"scale", "pixel/255"},
+            {"raster", data::bev_options_to_json(data::BevRasterOptions{})}};  // for raw scans (describe --clouds)
+  rc.dataset = "kitti-bev";
+  std::string seqs;
+  for (const auto& s : sequences) seqs += (seqs.empty() ? "" : ",") + s;
+  rc.protocol = "bevplace (positives < 5 m); model selection on the held-out query ranges of " + seqs;
+  rc.extra = {{"head", std::string(head)}, {"sequences", sequences}};
+}
+
 /// Input options of BEV weights from their configuration (pool from bev.pool; IoError when it is not a bev run).
 inline BevInputOptions bev_input_options(const io::RunConfig& rc) {
   MSSPLACE_CHECK(rc.modality == "bev", IoError, rc.source, ": weights of modality '", rc.modality,
@@ -121,22 +148,43 @@ inline std::string bev_head(const io::RunConfig& rc) {
   return rc.extra["head"].get<std::string>();
 }
 
-/// The bev task: its model (of any BEV head), the input it is fed and how a batch is loaded.
+/// The bev task: its model (of any BEV head), the input it is fed and how a frame is loaded.
 template <class M = BevModel<float>>
 struct BevTask {
-  static constexpr std::string_view name = "bev";
+  static constexpr std::string_view name = bev_head_of<M>::task;
   using Model = M;
+  using Source = BevFrames;
   static constexpr index_t dim = M::dim;
+  static constexpr index_t default_chunk = 0;        // small images: one pass unless --chunk
+  static constexpr FileKind files = FileKind::none;  // raw BEV images and scans: describe's bev path (bev_images)
   Model model;
   BevInputOptions input;
+  data::BevAugmentOptions augment{};
+  BevTask(const TaskSettings& s, Rng& init) : model(init), input(s.bev_input), augment(s.bev_augment) {}
   BevTask(const BevInputOptions& in, Rng& init) : model(init), input(in) {}
 
-  /// [B, 1, H, W] of the rows (augmented when aug is given).
-  Tensor<float> load(const std::vector<data::Image8>& images, const std::vector<index_t>& rows, Rng* rng = nullptr,
-                     const data::BevAugmentOptions* aug = nullptr) const {
-    return bev_batch(images, rows, input, rng, aug);
+  /// Frame `row` as images["bev"] [1, H, W] (augmented on the train split).
+  data::PlaceSample load(const BevFrames& f, index_t row, Rng& rng, bool aug) const {
+    data::Image8 img = f.images.at(static_cast<std::size_t>(row));
+    if (aug) data::augment_bev(img, rng, augment);
+    data::PlaceSample s;
+    s.index = row;
+    s.northing = f.positions.at(static_cast<std::size_t>(row)).northing;
+    s.easting = f.positions[static_cast<std::size_t>(row)].easting;
+    s.images["bev"] = bev_input(img, input);
+    return s;
   }
-  Var<float> forward(Context<float>& ctx, const Tensor<float>& batch) { return model.forward(ctx, ctx.input(batch)); }
+  Var<float> forward(Context<float>& ctx, const data::PlaceBatch& b) {
+    const auto it = b.images.find("bev");
+    MSSPLACE_CHECK(it != b.images.end(), ValueError, "bev task: the batch has no \"bev\" images");
+    return model.forward(ctx, ctx.input(it->second));
+  }
+  void run_config(io::RunConfig& rc, const BevFrames& train) const {
+    const bool any = !train.images.empty();
+    bev_run_config_into(rc, input, bev_head_of<M>::head, train.sequences, any ? train.images[0].width : 151,
+                        any ? train.images[0].height : 151);
+  }
+  /// Descriptors [N, D] of images (eval mode), e.g. a sequence or a folder of PNGs.
   Tensor<float> describe(const std::vector<data::Image8>& images, index_t batch = 32) {
     return describe_bev(model, images, input, batch);
   }

@@ -16,6 +16,10 @@
 //     Var<float> forward(Context<float>&, const data::PlaceBatch&);  // batch -> the model's input -> [B, dim]
 //     void run_config(io::RunConfig&, const data::PlaceDataset& train) const;  // its part of the weights' config
 //   };
+// The rows come from a data::PlaceDataset unless the task names another source:
+//   using Source = BevFrames;   // then load() and run_config() take a `const Source&`, and select() is not needed;
+// the recipe opens such a source (app/mssplace_app/recipes/: open_task_splits, validate_split, source_fingerprint
+// for that type) and everything else (batches, the trainer, resume, ranks, describe) is the same generic path.
 // Optional members: void augment_batch(data::PlaceBatch&, Rng&) const (after collation),
 // void prepare(const TaskPrepare&) (fit what the model needs before training: TF-IDF),
 // void load_extra(const std::string& weights, const std::string& override_path) (describe),
@@ -34,6 +38,7 @@
 #include "mssplace/contracts/layer.hpp"
 #include "mssplace/core/error.hpp"
 #include "mssplace/core/rng.hpp"
+#include "mssplace/data/augment_bev.hpp"
 #include "mssplace/data/cloud_io.hpp"
 #include "mssplace/data/place_dataset.hpp"
 #include "mssplace/data/sample.hpp"
@@ -44,12 +49,41 @@ namespace mssplace {
 /// The raw files a task's model can describe one by one.
 enum class FileKind { none, clouds, images };
 
+/// How a BEV image becomes the network's input (task/bev.hpp: bev_input).
+struct BevInputOptions {
+  int pool = 1;                        ///< average pool x pool pixel blocks before the network (1 = full resolution)
+  int polar_rings = 0, polar_sectors = 0;  ///< > 0: resample to rings x sectors about the centre instead (pool unused)
+  bool polar() const { return polar_rings > 0 && polar_sectors > 0; }
+};
+
 /// What a task is built from (the recipe's configuration, the weights' stored one in describe).
 struct TaskSettings {
   std::vector<std::string> cameras{"stereo_centre"};
   double voxel = 0.01;           ///< LiDAR quantisation step
   index_t text_components = 128; ///< TF-IDF + PCA components
+  BevInputOptions bev_input{};   ///< bev: the network's input
+  data::BevAugmentOptions bev_augment{};  ///< bev: the train split's augmentations
 };
+
+namespace detail {
+template <class T>
+struct task_source {
+  using type = data::PlaceDataset;
+};
+template <class T>
+  requires requires { typename T::Source; }
+struct task_source<T> {
+  using type = typename T::Source;
+};
+}  // namespace detail
+
+/// Where a task's rows come from: T::Source, or data::PlaceDataset when T names none.
+template <class T>
+using task_source_t = typename detail::task_source<T>::type;
+
+/// Whether T reads an OpenPlaceRecognition-layout dataset (and so says what of it to load with select()).
+template <class T>
+inline constexpr bool reads_place_dataset = std::is_same_v<task_source_t<T>, data::PlaceDataset>;
 
 /// What prepare() gets: the training split, where the run writes, and the run it resumes.
 struct TaskPrepare {
@@ -72,16 +106,17 @@ concept TaskDims = requires {
   { T::files } -> std::convertible_to<FileKind>;
 };
 template <class T>
-concept TaskLoads = requires(const T& t, data::PlaceDatasetOptions& o, const data::PlaceDataset& ds, Rng& rng) {
-  T::select(o);
-  { t.load(ds, index_t{0}, rng, true) } -> std::same_as<data::PlaceSample>;
+concept TaskSelects = !reads_place_dataset<T> || requires(data::PlaceDatasetOptions& o) { T::select(o); };
+template <class T>
+concept TaskLoads = TaskSelects<T> && requires(const T& t, const task_source_t<T>& src, Rng& rng) {
+  { t.load(src, index_t{0}, rng, true) } -> std::same_as<data::PlaceSample>;
 };
 template <class T>
 concept TaskForward = requires(T& t, Context<float>& ctx, const data::PlaceBatch& b) {
   { t.forward(ctx, b) } -> std::same_as<Var<float>>;
 };
 template <class T>
-concept TaskRunConfig = requires(const T& t, io::RunConfig& rc, const data::PlaceDataset& ds) { t.run_config(rc, ds); };
+concept TaskRunConfig = requires(const T& t, io::RunConfig& rc, const task_source_t<T>& src) { t.run_config(rc, src); };
 
 /// A modality of the unimodal recipe (the requirements above, one concept each).
 template <class T>
@@ -94,13 +129,22 @@ constexpr bool check_task() {
   static_assert(TaskNamed<T>, "task: needs `static constexpr std::string_view name` (its --modality name)");
   static_assert(TaskModel<T>, "task: needs `using Model = ...;`, a module with visit_parameters");
   static_assert(TaskDims<T>, "task: needs `static constexpr index_t dim, default_chunk` and `static constexpr FileKind files`");
-  static_assert(TaskLoads<T>, "task: needs `static void select(data::PlaceDatasetOptions&)` and `data::PlaceSample "
-                              "load(const data::PlaceDataset&, index_t row, Rng&, bool augment) const`");
+  static_assert(TaskSelects<T>, "task: reading a data::PlaceDataset, it needs `static void select(data::PlaceDatasetOptions&)` "
+                                "(or name another source: `using Source = ...;`)");
+  static_assert(TaskLoads<T>, "task: needs `data::PlaceSample load(const Source&, index_t row, Rng&, bool augment) const` "
+                              "(Source: T::Source, or data::PlaceDataset)");
   static_assert(TaskForward<T>, "task: needs `Var<float> forward(Context<float>&, const data::PlaceBatch&)`");
-  static_assert(TaskRunConfig<T>, "task: needs `void run_config(io::RunConfig&, const data::PlaceDataset& train) const`");
+  static_assert(TaskRunConfig<T>, "task: needs `void run_config(io::RunConfig&, const Source& train) const`");
   static_assert(std::constructible_from<T, const TaskSettings&, Rng&>, "task: needs a constructor (const TaskSettings&, Rng&)");
   return true;
 }
+
+/// The rows a run trains on and those it validates on (the task's source; the validation may be another type).
+template <class Train, class Val = Train>
+struct TaskSplits {
+  Train train;
+  Val val;
+};
 
 /// Whether `s` names T (its name or one of its aliases).
 template <class T>

@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cstdint>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "mssplace/core/error.hpp"
@@ -70,6 +71,13 @@ class LocalCollective final : public Collective {
     if (l != a) std::copy_n(l, c[0] * cols, a);
   }
 };
+
+/// FNV-1a of a run's description (its configuration and data rows): what check_ranks_agree compares.
+inline std::uint64_t run_hash_of(std::string_view s) {
+  std::uint64_t h = 1469598103934665603ULL;
+  for (unsigned char ch : s) h = (h ^ ch) * 1099511628211ULL;
+  return h;
+}
 
 /// Stops every rank, before any step, when the ranks' hashes of their configuration and data differ.
 inline void check_ranks_agree(Collective& c, std::uint64_t hash) {

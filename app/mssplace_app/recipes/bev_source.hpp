@@ -1,0 +1,137 @@
+#pragma once
+// The source of the bev tasks for the generic recipe (recipes/unimodal.hpp): the named
+// KITTI-BEV sequences in memory, each sequence's BEVPlace query range left out of
+// training and evaluated against its database range (eval/frame_protocol.hpp), so no
+// unnamed sequence is ever looked at. A task whose Source is BevFrames gets from here
+// what the recipe asks of a source: open_task_splits (the training frames and the
+// held-out validation), source_positions, source_fingerprint (what every rank must
+// agree on), has_validation and validate_split (mean Recall@1 over the sequences).
+#include <algorithm>
+#include <string>
+#include <type_traits>
+#include <vector>
+
+#include "mssplace/data/kitti_bev.hpp"
+#include "mssplace/eval/frame_protocol.hpp"
+#include "mssplace/task/bev.hpp"
+
+namespace mssplace {
+
+/// Which frames of which sequences train and validate.
+struct BevSplitOptions {
+  std::string root;                      ///< kitti-bev root (<root>/<seq>/imgs, pose.txt)
+  std::vector<std::string> sequences{"02", "05", "06"};
+  bool hold_out_queries = true;          ///< leave each sequence's protocol queries out for validation
+  index_t val_stride = 3;                ///< validation uses every k-th frame (speed; 1 = all)
+  index_t frame_stride = 2;              ///< train on every k-th frame (1 = all; frames are ~1 m apart)
+};
+
+/// The held-out validation: per sequence with a protocol, its frames and the protocol over them.
+struct BevValidation {
+  std::vector<BevFrames> parts;
+  std::vector<eval::FrameProtocol> protocols;
+};
+
+/// Training and validation frames of the named sequences (validation: the held-out query ranges,
+/// plus their database ranges to search in, every val_stride-th frame).
+struct BevSplit {
+  BevFrames train;
+  std::vector<BevFrames> val;                 ///< one per sequence with a protocol
+  std::vector<eval::FrameProtocol> val_protocol;
+};
+
+inline BevSplit bev_split(const BevSplitOptions& c) {
+  MSSPLACE_CHECK(!c.sequences.empty(), ValueError, "train bev: no sequences");
+  MSSPLACE_CHECK(c.val_stride >= 1 && c.frame_stride >= 1, ValueError, "train bev: strides must be >= 1");
+  // Open (and check) every sequence before decoding any image: a broken layout fails fast.
+  std::vector<data::KittiBevSequence> seqs;
+  for (const auto& s : c.sequences) seqs.push_back(data::open_kitti_bev(c.root, s));
+  BevSplit sp;
+  sp.train.sequences = c.sequences;
+  for (std::size_t k = 0; k < seqs.size(); ++k) {
+    const auto& seq = seqs[k];
+    const bool has_protocol = std::find(eval::bevplace_sequences().begin(), eval::bevplace_sequences().end(),
+                                        seq.sequence()) != eval::bevplace_sequences().end();
+    auto images = seq.load_all();
+    const double offset = 1e6 * static_cast<double>(k + 1);  // sequences never neighbour each other
+    eval::FrameProtocol p;
+    if (has_protocol) p = eval::bevplace_protocol(seq.sequence());
+    const bool hold = c.hold_out_queries && has_protocol;
+    BevFrames val;
+    val.sequences = {seq.sequence()};
+    bool first_query = true;
+    eval::FrameProtocol vp = p;
+    vp.name = p.name + "-holdout";
+    for (index_t i = 0; i < seq.size(); ++i) {
+      const bool is_query = hold && i >= p.query_first && i <= p.query_last;
+      Position pos = seq.positions()[static_cast<std::size_t>(i)];
+      if (!is_query && i % c.frame_stride == 0) {
+        sp.train.images.push_back(images[static_cast<std::size_t>(i)]);
+        sp.train.positions.push_back({pos.northing + offset, pos.easting});
+        sp.train.sequence.push_back(seq.sequence());
+        sp.train.frame.push_back(i);
+      }
+      const bool in_db = i >= p.db_first && i <= p.db_last, in_q = i >= p.query_first && i <= p.query_last;
+      if (hold && (in_db || in_q) && i % c.val_stride == 0) {
+        if (in_q && first_query) vp.query_first = val.size(), first_query = false;
+        if (in_db) vp.db_last = val.size();
+        vp.query_last = val.size();
+        val.images.push_back(images[static_cast<std::size_t>(i)]);
+        val.positions.push_back(pos);
+        val.sequence.push_back(seq.sequence());
+        val.frame.push_back(i);
+      }
+    }
+    if (hold) {
+      vp.db_first = 0;
+      sp.val.push_back(std::move(val));
+      sp.val_protocol.push_back(vp);
+    }
+  }
+  MSSPLACE_CHECK(sp.train.size() > 0, ValueError, "train bev: no training frames");
+  return sp;
+}
+
+// ---- what the generic recipe asks of a source ---------------------------------
+
+/// The training frames and the held-out validation of the sequences c names (c: the recipe's configuration).
+template <class Config>
+TaskSplits<BevFrames, BevValidation> open_task_splits(std::type_identity<BevFrames>, const Config& c) {
+  MSSPLACE_CHECK(c.dataset == "kitti-bev", ValueError, "the ", c.modality, " modality trains on --dataset kitti-bev, not ",
+                 c.dataset);
+  BevSplit sp = bev_split(BevSplitOptions{.root = c.root, .sequences = c.sequences, .hold_out_queries = c.hold_out_queries,
+                                          .val_stride = c.val_stride, .frame_stride = c.frame_stride});
+  return {std::move(sp.train), BevValidation{std::move(sp.val), std::move(sp.val_protocol)}};
+}
+
+inline std::vector<Position> source_positions(const BevFrames& f) { return f.positions; }
+
+inline std::string source_fingerprint(const BevFrames& f) {
+  std::string s;
+  for (index_t i = 0; i < f.size(); ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    s += "|" + f.sequence[k] + "," + std::to_string(f.frame[k]) + "," + std::to_string(f.positions[k].northing) + "," +
+         std::to_string(f.positions[k].easting);
+  }
+  return s;
+}
+inline std::string source_fingerprint(const BevValidation& v) {
+  std::string s;
+  for (const auto& p : v.parts) s += source_fingerprint(p);
+  return s;
+}
+
+inline bool has_validation(const BevValidation& v) { return !v.parts.empty(); }
+
+/// Mean Recall@1 over the held-out sequences (each searched in its own database range).
+template <class Tk, class Config, class Result>
+double validate_split(Tk& task, const BevValidation& v, const Config& c, Result&) {
+  double sum = 0;
+  for (std::size_t k = 0; k < v.parts.size(); ++k) {
+    const Tensor<float> d = describe(task, v.parts[k], c.eval_batch);
+    sum += eval::evaluate_frames(v.parts[k].positions, d, v.protocols[k]).at(1);
+  }
+  return sum / static_cast<double>(v.parts.size());
+}
+
+}  // namespace mssplace
