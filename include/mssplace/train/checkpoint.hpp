@@ -16,8 +16,11 @@
 
 #include <cerrno>
 #include <cstdint>
+#include <algorithm>
 #include <filesystem>
 #include <string>
+#include <string_view>
+#include <type_traits>
 #include <vector>
 
 #include "mssplace/io/state_dict.hpp"
@@ -72,6 +75,20 @@ void save_training_checkpoint(const std::string& prefix, Model& model, Opt& opt,
   w.save(prefix + ".safetensors");
 }
 
+/// load_state_dict leaves BatchNorm's num_batches_tracked alone (PyTorch stores it as I64, and mssplace's fixed
+/// momentum never reads it); a resumed run continues the count, so that its weights files match the uninterrupted run's.
+template <class Model>
+void restore_batch_counts(Model& model, const io::SafeTensors& s, const std::string& prefix = "") {
+  visit_parameters(model, [&](std::string_view name, auto& p) {
+    using T = typename std::decay_t<decltype(p)>::scalar_type;
+    if (!io::detail::ignored_key(name)) return;
+    const auto it = s.tensors.find(prefix + std::string(name));
+    if (it == s.tensors.end()) return;
+    const Tensor<T> v = it->second.template tensor<T>();
+    if (p.value.defined() && v.numel() == p.value.numel()) std::copy_n(v.data(), v.numel(), p.value.data());
+  });
+}
+
 /// Restores model and optimiser from PREFIX.train.safetensors; returns the run position.
 template <class Model, class Opt>
 RunPosition load_training_checkpoint(const std::string& prefix, Model& model, Opt& opt) {
@@ -84,6 +101,7 @@ RunPosition load_training_checkpoint(const std::string& prefix, Model& model, Op
   RunPosition pos;
   if (s.tensors.count("trainer.position")) {
     io::load_state_dict(model, s, {.prefix = "model."});  // strict: another model is a clear IoError
+    restore_batch_counts(model, s, "model.");
     const Tensor<double> p = s.get<double>("trainer.position");
     pos = RunPosition::unpack(p.to_vector(), s.source);
   } else {  // the older two-file format: weights beside, written second
@@ -92,6 +110,7 @@ RunPosition load_training_checkpoint(const std::string& prefix, Model& model, Op
                    ": weights and training state are from different epochs (", meta(w, "epoch"), " vs ",
                    meta(s, "epoch"), "); the run was interrupted while saving — resume from the other checkpoint");
     io::load_state_dict(model, w);
+    restore_batch_counts(model, w);
     pos.epoch = std::stoi(meta(s, "epoch"));
     pos.batch_size = std::stol(meta(s, "batch_size"));
     pos.best_val = std::stod(meta(s, "best_val"));
