@@ -20,6 +20,22 @@ struct ThreadsGuard {
   explicit ThreadsGuard(int n) { set_num_threads(n); }
   ~ThreadsGuard() { set_num_threads(before); }
 };
+
+// A tiny run on sequence 06: 12 x 32 polar input, every 4th frame, batches of 8.
+BevTrainConfig tiny_run(const std::string& root, const fs::path& out, int epochs, index_t batches) {
+  BevTrainConfig c;
+  c.root = root;
+  c.sequences = {"06"};
+  c.input = {.pool = 1, .polar_rings = 12, .polar_sectors = 32};
+  c.frame_stride = 4;
+  c.val_stride = 12;
+  c.epochs = epochs;
+  c.max_batches_per_epoch = batches;
+  c.batch_size = 8;
+  c.progress = false;
+  c.out_dir = out.string();
+  return c;
+}
 }  // namespace
 
 TEST_CASE("bev: held-out split of the training sequences") {
@@ -57,17 +73,7 @@ TEST_CASE("bev: a tiny training run writes weights with the run configuration") 
     return;
   }
   const fs::path out = fs::temp_directory_path() / ("mssplace_bev_" + std::to_string(::getpid()));
-  BevTrainConfig c;
-  c.root = root;
-  c.sequences = {"06"};
-  c.input = {.pool = 1, .polar_rings = 12, .polar_sectors = 32};
-  c.frame_stride = 4;
-  c.val_stride = 12;
-  c.epochs = 1;
-  c.max_batches_per_epoch = 1;
-  c.batch_size = 8;
-  c.progress = false;
-  c.out_dir = out.string();
+  const BevTrainConfig c = tiny_run(root, out, 1, 1);
   const auto r = train_bev(c);
   CHECK(r.epochs == 1);
   CHECK(r.best_val_recall_at_1 >= 0);
@@ -99,18 +105,8 @@ TEST_CASE("bev: a run resumed from last continues bit for bit like the uninterru
   const fs::path dir = fs::temp_directory_path() / ("mssplace_bev_resume_" + std::to_string(::getpid()));
   ThreadsGuard one_thread(1);  // OpenMP reductions add in thread order: bitwise comparisons need one thread
   auto run = [&](const fs::path& out, int epochs, const std::string& resume) {
-    BevTrainConfig c;
-    c.root = root;
-    c.sequences = {"06"};
-    c.input = {.pool = 1, .polar_rings = 12, .polar_sectors = 32};
-    c.frame_stride = 4;
-    c.val_stride = 12;
-    c.epochs = epochs;
+    BevTrainConfig c = tiny_run(root, out, epochs, 2);
     c.milestones = {1};  // the resumed epoch has another learning rate
-    c.max_batches_per_epoch = 2;
-    c.batch_size = 8;
-    c.progress = false;
-    c.out_dir = out.string();
     c.resume = resume;
     return train_bev(c);
   };
