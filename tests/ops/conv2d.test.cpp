@@ -1,7 +1,6 @@
 #include <doctest/doctest.h>
 
 #include <mssplace/autograd/gradcheck.hpp>
-#include <mssplace/core/isa.hpp>
 #include <mssplace/ops/conv2d.hpp>
 #include <string>
 
@@ -51,9 +50,8 @@ TEST_SUITE("ops") {
           },
           in);
       CHECK_MESSAGE(r.ok, r.report);
-      // 1e-6 with FMA (-march=native); a build without it (test_portable_ops) rounds
-      // each product separately and measured 2.4e-6 on the k = 7 case's smallest entries
-      CHECK(r.max_rel_error < (compiled_isa() == Isa::generic ? 5e-6 : 1e-6));
+      CHECK(r.rel_checked > 0);
+      CHECK(r.max_rel_error < 1e-6);
     }
   }
 

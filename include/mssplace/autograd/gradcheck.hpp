@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <limits>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -29,8 +30,16 @@ struct GradcheckOptions {
 struct GradcheckResult {
   bool ok = true;
   double max_abs_error = 0;
-  double max_rel_error = 0;  ///< |a - n| / max(|a|, |n|) over probed elements with |n| > atol
+  /// |a - n| / max(|a|, |n|) over the probed elements whose scale max(|a|, |n|) is above
+  /// rel_floor: at or below it the difference quotient's roundoff alone could reach a tenth of rtol.
+  double max_rel_error = 0;
+  /// max(atol, 10 * roundoff / rtol), roundoff = eps_machine * sum|out * R| / eps: evaluating the
+  /// contraction f = sum(out * R) rounds by about eps_machine * sum|out * R|, and the central
+  /// difference (f+ - f-) / (2 eps) divides that by eps (conv2d's k = 7 case
+  /// measured a quarter of this estimate, at every scale, with and without FMA).
+  double rel_floor = 0;
   index_t checked = 0;
+  index_t rel_checked = 0;   ///< probed elements that entered max_rel_error (scale > rel_floor)
   std::string report;        ///< first failures, "input 0 [12]: analytic 1.2 numeric 1.3"
 };
 
@@ -40,6 +49,7 @@ inline GradcheckResult gradcheck(const GradcheckFn& f, std::vector<Tensor<double
                                  std::vector<Param<double>*> params = {}, GradcheckOptions opt = {}) {
   GradcheckResult res;
   Tensor<double> R;  // contraction weights, fixed for all evaluations
+  double abs_sum = 0;  // sum|out * R| of the last evaluation (the roundoff scale of f)
   auto eval = [&](bool with_grad, const std::vector<Tensor<double>>* prefill,
                   std::vector<Tensor<double>>* grads_out) -> double {
     Context<double> ctx(opt.mode, opt.seed);
@@ -57,6 +67,7 @@ inline GradcheckResult gradcheck(const GradcheckFn& f, std::vector<Tensor<double
     }
     check_shape("gradcheck", "output", out.shape(), R.shape());
     const double v = (out.value().array() * R.array()).sum();
+    abs_sum = (out.value().array() * R.array()).abs().sum();
     if (with_grad) {
       ctx.backward(out, R.clone());
       if (grads_out)
@@ -68,6 +79,8 @@ inline GradcheckResult gradcheck(const GradcheckFn& f, std::vector<Tensor<double
   for (auto* p : params) p->grad = Tensor<double>(p->value.shape());
   std::vector<Tensor<double>> analytic;
   eval(true, nullptr, &analytic);
+  const double roundoff = std::numeric_limits<double>::epsilon() * abs_sum / opt.eps;
+  res.rel_floor = std::max(opt.atol, 10 * roundoff / opt.rtol);
   std::vector<Tensor<double>> param_grads;
   for (auto* p : params) param_grads.push_back(p->grad.clone());
 
@@ -88,7 +101,10 @@ inline GradcheckResult gradcheck(const GradcheckFn& f, std::vector<Tensor<double
       const double err = std::abs(ana - num);
       const double scale = std::max(std::abs(ana), std::abs(num));
       res.max_abs_error = std::max(res.max_abs_error, err);
-      if (scale > opt.atol) res.max_rel_error = std::max(res.max_rel_error, err / scale);
+      if (scale > res.rel_floor) {
+        res.max_rel_error = std::max(res.max_rel_error, err / scale);
+        ++res.rel_checked;
+      }
       ++res.checked;
       if (err > opt.rtol * scale + opt.atol) {
         res.ok = false;
