@@ -72,38 +72,6 @@ MSSPLACE_TARGET_AVX512 inline void pack_transposed(const float* src, index_t lds
   }
 }
 
-/// Ap[s][k][r] = op(A)(s*MR + r, k0 + k) for k < kc, zero for rows past M.
-MSSPLACE_TARGET_AVX512 inline void pack_a(bool ta, index_t M, index_t k0, index_t kc, const float* A, index_t lda, float* Ap) {
-  for (index_t i0 = 0; i0 < M; i0 += MR) {
-    const index_t mr = std::min(MR, M - i0);
-    float* dst = Ap + i0 * kc;
-    if (ta) {  // op(A)(i, k) = A[k][i]: each k's MR values are contiguous
-      const __mmask16 m = first_lanes(mr);
-      for (index_t k = 0; k < kc; ++k)
-        _mm512_mask_storeu_ps(dst + k * MR, first_lanes(MR), _mm512_maskz_loadu_ps(m, A + (k0 + k) * lda + i0));
-    } else {  // op(A)(i, k) = A[i][k]: the strip's rows, transposed
-      pack_transposed(A + i0 * lda + k0, lda, mr, MR, kc, dst, MR);
-    }
-  }
-}
-
-/// Bp[k][j] = op(B)(k0 + k, j0 + j) for k < kc, j < 32, zero past N.
-MSSPLACE_TARGET_AVX512 inline void pack_b(bool tb, index_t N, index_t k0, index_t kc, index_t j0, const float* B, index_t ldb, float* Bp) {
-  const index_t nr = std::min(NR, N - j0);
-  if (!tb) {  // rows of B: two (masked) vector copies per k
-    const __mmask16 m0 = first_lanes(nr), m1 = nr > 16 ? first_lanes(nr - 16) : __mmask16(0);
-    for (index_t k = 0; k < kc; ++k) {
-      const float* src = B + (k0 + k) * ldb + j0;
-      _mm512_storeu_ps(Bp + k * NR, _mm512_maskz_loadu_ps(m0, src));
-      _mm512_storeu_ps(Bp + k * NR + 16, _mm512_maskz_loadu_ps(m1, src + 16));
-    }
-  } else {  // op(B)(k, j) = B[j][k]: rows j of B, transposed, 16 columns of the pack at a time
-    for (index_t h = 0; h < NR; h += 16)
-      pack_transposed(B + (j0 + h) * ldb + k0, ldb, std::max<index_t>(0, std::min<index_t>(16, nr - h)), 16, kc,
-                      Bp + h, NR);
-  }
-}
-
 /// C[0..mr) x [0..nr) = alpha * (Ap strip . Bp) + beta * C (beta = 0: C not read),
 /// with NV = 2 registers per row (nr <= 32) or, for a narrow last strip, NV = 1
 /// (nr <= 16: half the FMAs; 12 chains still cover the FMA latency).
@@ -139,15 +107,45 @@ template <int NV>
   }
 }
 
-/// The blocked driver's view of this kernel (kernels/sgemm_blocked.hpp).
+/// The blocked driver's kernel (kernels/sgemm_blocked.hpp): sizes, packing and the register tile.
 struct Kernel {
   static constexpr index_t mr = MR, nr = NR, kc = KC, mc = MC;
-  static void pack_a(bool ta, index_t M, index_t k0, index_t kc, const float* A, index_t lda, float* Ap) {
-    avx512::pack_a(ta, M, k0, kc, A, lda, Ap);
+
+  /// Ap[s][k][r] = op(A)(s*MR + r, k0 + k) for k < kc, zero for rows past M.
+  MSSPLACE_TARGET_AVX512 static void pack_a(bool ta, index_t M, index_t k0, index_t kc, const float* A, index_t lda,
+                                            float* Ap) {
+    for (index_t i0 = 0; i0 < M; i0 += MR) {
+      const index_t mr = std::min(MR, M - i0);
+      float* dst = Ap + i0 * kc;
+      if (ta) {  // op(A)(i, k) = A[k][i]: each k's MR values are contiguous
+        const __mmask16 m = first_lanes(mr);
+        for (index_t k = 0; k < kc; ++k)
+          _mm512_mask_storeu_ps(dst + k * MR, first_lanes(MR), _mm512_maskz_loadu_ps(m, A + (k0 + k) * lda + i0));
+      } else {  // op(A)(i, k) = A[i][k]: the strip's rows, transposed
+        pack_transposed(A + i0 * lda + k0, lda, mr, MR, kc, dst, MR);
+      }
+    }
   }
-  static void pack_b(bool tb, index_t N, index_t k0, index_t kc, index_t j0, const float* B, index_t ldb, float* Bp) {
-    avx512::pack_b(tb, N, k0, kc, j0, B, ldb, Bp);
+
+  /// Bp[k][j] = op(B)(k0 + k, j0 + j) for k < kc, j < 32, zero past N.
+  MSSPLACE_TARGET_AVX512 static void pack_b(bool tb, index_t N, index_t k0, index_t kc, index_t j0, const float* B,
+                                            index_t ldb, float* Bp) {
+    const index_t nr = std::min(NR, N - j0);
+    if (!tb) {  // rows of B: two (masked) vector copies per k
+      const __mmask16 m0 = first_lanes(nr), m1 = nr > 16 ? first_lanes(nr - 16) : __mmask16(0);
+      for (index_t k = 0; k < kc; ++k) {
+        const float* src = B + (k0 + k) * ldb + j0;
+        _mm512_storeu_ps(Bp + k * NR, _mm512_maskz_loadu_ps(m0, src));
+        _mm512_storeu_ps(Bp + k * NR + 16, _mm512_maskz_loadu_ps(m1, src + 16));
+      }
+    } else {  // op(B)(k, j) = B[j][k]: rows j of B, transposed, 16 columns of the pack at a time
+      for (index_t h = 0; h < NR; h += 16)
+        pack_transposed(B + (j0 + h) * ldb + k0, ldb, std::max<index_t>(0, std::min<index_t>(16, nr - h)), 16, kc,
+                        Bp + h, NR);
+    }
   }
+
+  /// The MR x 32 tile, or MR x 16 for a last strip of at most 16 columns.
   static void micro(index_t kc, const float* Ap, const float* Bp, float* C, index_t ldc, index_t mr, index_t nr,
                     float alpha, float beta) {
     if (nr > 16)
