@@ -1,7 +1,9 @@
 #include <doctest/doctest.h>
 
 #include <mssplace/autograd/gradcheck.hpp>
+#include <mssplace/ops/activation.hpp>
 #include <mssplace/ops/batch_norm.hpp>
+#include <mssplace/ops/elementwise.hpp>
 #include <cmath>
 #include <string>
 
@@ -118,6 +120,65 @@ TEST_SUITE("ops") {
     }
   }
 
+  TEST_CASE("batch_norm_relu gradients (finite differences, double), with and without a residual") {
+    for (Mode mode : {Mode::train, Mode::eval}) {
+      for (const Shape& s : {Shape{3, 4, 3, 5}, Shape{6, 3}}) {
+        for (bool res : {false, true}) {
+          CAPTURE(s.str());
+          CAPTURE(mode == Mode::train);
+          CAPTURE(res);
+          const index_t C = s[1];
+          Tensor<double> rm = testing::random_tensor({C}, 21, -0.2, 0.2);
+          Tensor<double> rv = testing::random_tensor({C}, 22, 0.5, 1.5);
+          GradcheckOptions opt;
+          opt.mode = mode;
+          std::vector<Tensor<double>> in = {testing::random_tensor(s, 23, -2, 2), testing::random_tensor({C}, 24, 0.5, 1.5),
+                                            testing::random_tensor({C}, 25)};
+          if (res) in.push_back(testing::random_tensor(s, 26, -1, 1));
+          auto r = gradcheck(
+              [&](Context<double>&, const std::vector<Var<double>>& v) {
+                return ops::batch_norm_relu(v[0], v[1], v[2], rm, rv, {}, res ? &v[3] : nullptr);
+              },
+              in, {}, opt);
+          CHECK_MESSAGE(r.ok, r.report);
+          CHECK(r.max_rel_error < 1e-6);
+          CHECK(r.checked > 0);
+        }
+      }
+    }
+  }
+
+  TEST_CASE("batch_norm_relu equals relu(batch_norm(x) + r): values, running stats and gradients") {
+    // float32 at a ResNet-like shape; every element of the result and of the four gradients.
+    for (int variant = 0; variant < 3; ++variant) {  // 0: no residual, 1: residual, 2: the residual is x itself
+      CAPTURE(variant);
+      const Shape s{2, 8, 7, 9};
+      Tensor<float> rm_a = testing::random_tensor_f({8}, 31, -0.2, 0.2), rv_a = testing::random_tensor_f({8}, 32, 0.5, 1.5);
+      Tensor<float> rm_b = rm_a.clone(), rv_b = rv_a.clone();
+      const Tensor<float> xv = testing::random_tensor_f(s, 33, -2, 2), wv = testing::random_tensor_f({8}, 34, 0.5, 1.5),
+                          bv = testing::random_tensor_f({8}, 35), rv0 = testing::random_tensor_f(s, 36, -1, 1),
+                          gy = testing::random_tensor_f(s, 37);
+      Context<float> ca(Mode::train), cb(Mode::train);
+      auto xa = ca.input(xv, true), wa = ca.input(wv, true), ba = ca.input(bv, true), ra = ca.input(rv0, true);
+      auto xb = cb.input(xv, true), wb = cb.input(wv, true), bb = cb.input(bv, true), rb = cb.input(rv0, true);
+      const Var<float>* res_a = variant == 0 ? nullptr : variant == 1 ? &ra : &xa;
+      auto ya = ops::batch_norm_relu(xa, wa, ba, rm_a, rv_a, {}, res_a);
+      auto zb = ops::batch_norm(xb, wb, bb, rm_b, rv_b);
+      if (variant == 1) zb = ops::add(zb, rb);
+      if (variant == 2) zb = ops::add(zb, xb);
+      auto yb = ops::relu(zb);
+      check_close_bn(ya.value(), yb.value(), "y", 1e-6);
+      check_close_bn(rm_a, rm_b, "running_mean", 0);
+      check_close_bn(rv_a, rv_b, "running_var", 0);
+      ca.backward(ya, gy);
+      cb.backward(yb, gy);
+      check_close_bn(xa.grad(), xb.grad(), "dx", 1e-5);
+      check_close_bn(wa.grad(), wb.grad(), "dweight", 1e-5);
+      check_close_bn(ba.grad(), bb.grad(), "dbias", 1e-5);
+      if (variant == 1) check_close_bn(ra.grad(), rb.grad(), "dresidual", 0);
+    }
+  }
+
   TEST_CASE("batch_norm bad shapes and values") {
     Context<float> ctx(Mode::train);
     auto x = ctx.input(Tensor<float>({2, 3, 4, 4}));
@@ -131,6 +192,10 @@ TEST_SUITE("ops") {
     CHECK_THROWS_AS(ops::batch_norm(x, w, b, rm4, rv), ShapeError);
     CHECK_THROWS_WITH_AS(ops::batch_norm(x3, w, b, rm, rv), doctest::Contains("[2, 3, 4]"), ShapeError);
     CHECK_THROWS_AS(ops::batch_norm(x1, w, b, rm, rv), ValueError);  // one value per channel in train
+    auto r5 = ctx.input(Tensor<float>({2, 3, 4, 5}));
+    CHECK_THROWS_WITH_AS(ops::batch_norm_relu(x, w, b, rm, rv, {}, &r5), doctest::Contains("batch_norm_relu: residual"),
+                         ShapeError);
+    CHECK_THROWS_WITH_AS(ops::batch_norm_relu(x, w4, b, rm, rv), doctest::Contains("batch_norm_relu: weight"), ShapeError);
     ctx.set_mode(Mode::eval);
     CHECK_NOTHROW(ops::batch_norm(x1, w, b, rm, rv));
   }

@@ -46,6 +46,16 @@ struct BatchNormNd {
                            ops::BatchNormOptions{.momentum = opt.momentum, .eps = opt.eps});
   }
 
+  /// relu(forward(x) + residual) (residual optional) as one fused op (ops::batch_norm_relu):
+  /// what ResNet blocks call when training; the same values as the three ops up to rounding.
+  output_type forward_relu(Context<T>& ctx, const input_type& x, const Var<T>* residual = nullptr) {
+    MSSPLACE_CHECK(x.shape().rank() == Rank, ShapeError, Rank == 4 ? "BatchNorm2d" : "BatchNorm1d", ": input has shape ",
+                   x.shape().str(), ", expected rank ", Rank);
+    if (ctx.training()) num_batches_tracked.value[0] += T(1);
+    return ops::batch_norm_relu(x, ctx.param(weight), ctx.param(bias), running_mean.value, running_var.value,
+                                ops::BatchNormOptions{.momentum = opt.momentum, .eps = opt.eps}, residual);
+  }
+
   template <class V>
   void visit_parameters(V& v) {
     v(std::string_view("weight"), weight);

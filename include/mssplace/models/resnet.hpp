@@ -72,12 +72,14 @@ struct BasicBlock {
   /// [N, Cin, H, W] -> [N, Cout, floor((H - 1) / Stride) + 1, floor((W - 1) / Stride) + 1].
   output_type forward(Context<T>& ctx, const input_type& x) {
     if (!ctx.training() && !ctx.grad_enabled()) return forward_folded(ctx, x);
-    Var<T> y = ops::relu(bn1.forward(ctx, conv1.forward(ctx, x)));
-    y = bn2.forward(ctx, conv2.forward(ctx, y));
-    if constexpr (has_downsample)
-      return ops::relu(ops::add(y, downsample.forward(ctx, x)));
-    else
-      return ops::relu(ops::add(y, x));
+    // With a tape: BatchNorm + (shortcut) + ReLU as one op each (ops::batch_norm_relu).
+    const Var<T> y = bn1.forward_relu(ctx, conv1.forward(ctx, x));
+    if constexpr (has_downsample) {
+      const Var<T> s = downsample.forward(ctx, x);
+      return bn2.forward_relu(ctx, conv2.forward(ctx, y), &s);
+    } else {
+      return bn2.forward_relu(ctx, conv2.forward(ctx, y), &x);
+    }
   }
 
   /// Eval without gradients: each conv + BatchNorm (+ shortcut) + ReLU as one fused op
@@ -139,6 +141,17 @@ struct ResNet18Trunk : detail::ResNet18TrunkBase<Cin, T> {
     if constexpr (Cin == 3) detail::kaiming_normal_fan_out(this->template get<0>().weight, rng);
   }
   Conv2d<Cin, 64, T>& conv1() { return this->template get<0>(); }
+
+  /// The Sequential's fold, with bn1 + relu as one op when there is a tape; inference without
+  /// one runs the plain fold (its frozen descriptors stay bit for bit what they were).
+  typename Base::output_type forward(Context<T>& ctx, const Var<T>& x) {
+    if (!ctx.training() && !ctx.grad_enabled()) return Base::forward(ctx, x);
+    Var<T> y = this->template get<1>().forward_relu(ctx, this->template get<0>().forward(ctx, x));
+    y = this->template get<3>().forward(ctx, y);  // get<2> is the relu fused above
+    y = this->template get<4>().forward(ctx, y);
+    y = this->template get<5>().forward(ctx, y);
+    return this->template get<6>().forward(ctx, y);
+  }
 };
 
 /// The MSSPlace image feature extractor: ResNet18Trunk + lateral 1x1 conv 256 -> Lateral (bias).

@@ -9,7 +9,12 @@
 // [N, C] (also the sparse engine's feature matrices) runs row by row, vectorised over
 // channels, with the train statistics in one pass (E[x^2] - mu^2 in double); [N, C, H, W]
 // takes them in one pass too, over x shifted by a value of each channel.
+// batch_norm_relu(x, ..., residual) = relu(batch_norm(x) + residual) in one op (ResNet's
+// conv-bn-relu and conv-bn-add-relu when training; inference folds BN into the conv instead,
+// ops/conv2d_fused.hpp).
+#include <algorithm>
 #include <cmath>
+#include <type_traits>
 #include <vector>
 
 #include "mssplace/autograd/context.hpp"
@@ -90,80 +95,96 @@ void bn_apply(const BnGeom& g, F&& f) {
   parallel_for_isa(0, g.N * g.C, [&](index_t nc) { f(nc % g.C, nc * g.S, g.S); });
 }
 
-}  // namespace detail
-
-/// Backward (per channel, M values, xhat = (x - mu) * istd, istd = 1/sqrt(var+eps)):
-///   dweight += sum g*xhat,  dbias += sum g.
-///   eval (mu, var constant): dx += g * weight * istd.
-///   train (mu, var depend on x): with dxhat = g*weight,
-///     dvar = sum dxhat (x-mu) * (-1/2) istd^3,  dmu = -istd sum dxhat  (the dvar term
-///     through mu vanishes since sum (x-mu) = 0), dx = dxhat istd + dvar 2(x-mu)/M + dmu/M
-///     = weight istd (g - sum(g)/M - xhat sum(g xhat)/M).
+/// A per-thread buffer of at least n values (the gated gradient of one run).
 template <class T>
-Var<T> batch_norm(const Var<T>& x, const Var<T>& weight, const Var<T>& bias, Tensor<T>& running_mean,
-                  Tensor<T>& running_var, BatchNormOptions o = {}) {
-  const Shape& xs = x.shape();
-  MSSPLACE_CHECK(xs.rank() == 2 || xs.rank() == 4, ShapeError, "batch_norm: input has shape ", xs.str(),
-                 ", expected [N, C] or [N, C, H, W]");
-  const index_t C = xs[1];
-  check_shape("batch_norm", "weight", weight.shape(), Shape{C});
-  check_shape("batch_norm", "bias", bias.shape(), Shape{C});
-  check_shape("batch_norm", "running_mean", running_mean.shape(), Shape{C});
-  check_shape("batch_norm", "running_var", running_var.shape(), Shape{C});
-  MSSPLACE_CHECK(o.eps > 0 && o.momentum >= 0 && o.momentum <= 1, ValueError, "batch_norm: eps ", o.eps,
-                 " must be > 0 and momentum ", o.momentum, " in [0, 1]");
-  const detail::BnGeom g{xs[0], C, xs.rank() == 4 ? xs[2] * xs[3] : 1};
-  const index_t M = g.N * g.S;
-  auto& ctx = x.context();
-  const bool train = ctx.training();
-  MSSPLACE_CHECK(!train || M > 1, ValueError, "batch_norm: expected more than 1 value per channel when training, got input ",
-                 xs.str());
-  const Tensor<T> xv = x.value();
-  const T* xp = xv.data();
+T* bn_scratch(index_t n) {
+  thread_local std::vector<T> s;
+  if (s.size() < static_cast<std::size_t>(n)) s.resize(static_cast<std::size_t>(n));
+  return s.data();
+}
 
-  // Per-channel mean and inverse std (double), and the affine map y = a x + b.
-  std::vector<double> mean(static_cast<std::size_t>(C)), istd(static_cast<std::size_t>(C));
-  if (train && g.S == 1) {
-    // One pass: var = E[x^2] - mean^2, accumulated in double.
-    auto s = detail::bn_row_reduce(g, [&](index_t n, double* s1, double* s2) {
-      const T* x = xp + n * C;
-      for (index_t c = 0; c < C; ++c) {
-        s1[c] += x[c];
-        s2[c] += double(x[c]) * x[c];
-      }
-    });
-    const double m = o.momentum;
-    for (index_t c = 0; c < C; ++c) {
-      const auto k = static_cast<std::size_t>(c);
-      mean[k] = s[2 * k] / double(M);
-      const double var = std::max(0.0, s[2 * k + 1] / double(M) - mean[k] * mean[k]);
-      istd[k] = 1.0 / std::sqrt(var + o.eps);
-      running_mean[c] = static_cast<T>((1 - m) * double(running_mean[c]) + m * mean[k]);
-      running_var[c] = static_cast<T>((1 - m) * double(running_var[c]) + m * var * double(M) / double(M - 1));
-    }
-  } else if (train) {
-    // One pass over x, shifted by a value of the channel (its first): sums of d = x - K
-    // and d^2, var = E[d^2] - E[d]^2. The shift keeps E[d]^2 comparable to var, so
-    // nothing cancels the way E[x^2] - mu^2 does when |mu| >> std.
-    auto s = detail::bn_reduce(g, [&](index_t c, index_t off, index_t len, double* a) {
-      detail::shifted_sums(xp + off, len, xp[c * g.S], a);
-    });
-    const double m = o.momentum;
-    for (index_t c = 0; c < C; ++c) {
-      const auto k = static_cast<std::size_t>(c);
-      const double d1 = s[2 * k] / double(M);
-      mean[k] = double(xp[c * g.S]) + d1;
-      const double var = std::max(0.0, s[2 * k + 1] / double(M) - d1 * d1);
-      istd[k] = 1.0 / std::sqrt(var + o.eps);
-      running_mean[c] = static_cast<T>((1 - m) * double(running_mean[c]) + m * mean[k]);
-      running_var[c] = static_cast<T>((1 - m) * double(running_var[c]) + m * var * double(M) / double(M - 1));
-    }
-  } else {
+/// out = g where y > 0, else 0 (ReLU's backward from its output). Both loads unconditional,
+/// so the loop vectorises to a compare and a blend.
+template <class T>
+void relu_gate(const T* __restrict y, const T* __restrict g, T* __restrict out, index_t n) {
+  for (index_t i = 0; i < n; ++i) {
+    const T gv = g[i], yv = y[i];
+    out[i] = yv > T(0) ? gv : T(0);
+  }
+}
+
+/// Per-channel mean and inverse std (double) of x: the batch's in training (updating the
+/// running buffers), else the running buffers'.
+template <class T>
+void bn_statistics(const T* xp, const BnGeom& g, bool train, Tensor<T>& running_mean, Tensor<T>& running_var,
+                   const BatchNormOptions& o, std::vector<double>& mean, std::vector<double>& istd) {
+  const index_t C = g.C, M = g.N * g.S;
+  mean.assign(static_cast<std::size_t>(C), 0.0);
+  istd.assign(static_cast<std::size_t>(C), 0.0);
+  if (!train) {
     for (index_t c = 0; c < C; ++c) {
       mean[static_cast<std::size_t>(c)] = double(running_mean[c]);
       istd[static_cast<std::size_t>(c)] = 1.0 / std::sqrt(double(running_var[c]) + o.eps);
     }
+    return;
   }
+  // [N, C]: one pass, var = E[x^2] - mean^2 in double. [N, C, S]: one pass over x shifted by
+  // a value of the channel (its first): sums of d = x - K and d^2, var = E[d^2] - E[d]^2; the
+  // shift keeps E[d]^2 comparable to var, so nothing cancels the way E[x^2] - mu^2 does when |mu| >> std.
+  const auto s = g.S == 1 ? bn_row_reduce(g, [&](index_t n, double* s1, double* s2) {
+    const T* x = xp + n * C;
+    for (index_t c = 0; c < C; ++c) {
+      s1[c] += x[c];
+      s2[c] += double(x[c]) * x[c];
+    }
+  }) : bn_reduce(g, [&](index_t c, index_t off, index_t len, double* a) { shifted_sums(xp + off, len, xp[c * g.S], a); });
+  const double m = o.momentum;
+  for (index_t c = 0; c < C; ++c) {
+    const auto k = static_cast<std::size_t>(c);
+    const double K = g.S == 1 ? 0.0 : double(xp[c * g.S]), d1 = s[2 * k] / double(M);
+    mean[k] = K + d1;
+    const double var = std::max(0.0, s[2 * k + 1] / double(M) - d1 * d1);
+    istd[k] = 1.0 / std::sqrt(var + o.eps);
+    running_mean[c] = static_cast<T>((1 - m) * double(running_mean[c]) + m * mean[k]);
+    running_var[c] = static_cast<T>((1 - m) * double(running_var[c]) + m * var * double(M) / double(M - 1));
+  }
+}
+
+/// Shapes and options of a batch-norm call; returns its [N, C, S] view.
+template <class T>
+BnGeom bn_check(const char* name, const Shape& xs, const Var<T>& weight, const Var<T>& bias,
+                const Tensor<T>& running_mean, const Tensor<T>& running_var, const BatchNormOptions& o, bool train) {
+  MSSPLACE_CHECK(xs.rank() == 2 || xs.rank() == 4, ShapeError, name, ": input has shape ", xs.str(),
+                 ", expected [N, C] or [N, C, H, W]");
+  const index_t C = xs[1];
+  check_shape(name, "weight", weight.shape(), Shape{C});
+  check_shape(name, "bias", bias.shape(), Shape{C});
+  check_shape(name, "running_mean", running_mean.shape(), Shape{C});
+  check_shape(name, "running_var", running_var.shape(), Shape{C});
+  MSSPLACE_CHECK(o.eps > 0 && o.momentum >= 0 && o.momentum <= 1, ValueError, name, ": eps ", o.eps,
+                 " must be > 0 and momentum ", o.momentum, " in [0, 1]");
+  const BnGeom g{xs[0], C, xs.rank() == 4 ? xs[2] * xs[3] : 1};
+  MSSPLACE_CHECK(!train || g.N * g.S > 1, ValueError, name,
+                 ": expected more than 1 value per channel when training, got input ", xs.str());
+  return g;
+}
+
+/// The op behind batch_norm (Relu false: y = z) and batch_norm_relu (y = max(0, z + r)),
+/// z = x a[c] + b[c]. Relu's backward gates g by y > 0 (the same as by z + r > 0) on the
+/// fly in both of batch norm's passes over g, so neither z nor a gated copy of g is stored.
+template <bool Relu, class T>
+Var<T> bn_op(const char* name, const Var<T>& x, const Var<T>& weight, const Var<T>& bias, Tensor<T>& running_mean,
+             Tensor<T>& running_var, const BatchNormOptions& o, const Var<T>* residual) {
+  auto& ctx = x.context();
+  const bool train = ctx.training();
+  const Shape& xs = x.shape();
+  const BnGeom g = bn_check(name, xs, weight, bias, running_mean, running_var, o, train);
+  if (residual) check_shape(name, "residual", residual->shape(), xs);
+  const index_t C = g.C, M = g.N * g.S;
+  const Tensor<T> xv = x.value();
+  const T* xp = xv.data();
+  std::vector<double> mean, istd;
+  bn_statistics(xp, g, train, running_mean, running_var, o, mean, istd);
   std::vector<T> a(static_cast<std::size_t>(C)), b(static_cast<std::size_t>(C));
   for (index_t c = 0; c < C; ++c) {
     const auto k = static_cast<std::size_t>(c);
@@ -173,90 +194,147 @@ Var<T> batch_norm(const Var<T>& x, const Var<T>& weight, const Var<T>& bias, Ten
   }
   Tensor<T> out = Tensor<T>::empty(xs);
   T* yp = out.data();
+  const T* rp = residual ? residual->value().data() : nullptr;
   if (g.S == 1) {
-    detail::bn_row_apply(g, [&, C](index_t n) {
-      const T* x = xp + n * C;
+    bn_row_apply(g, [&, C](index_t n) {
+      const T* xr = xp + n * C;
       T* y = yp + n * C;
-      for (index_t c = 0; c < C; ++c) y[c] = x[c] * a[static_cast<std::size_t>(c)] + b[static_cast<std::size_t>(c)];
+      for (index_t c = 0; c < C; ++c) y[c] = xr[c] * a[static_cast<std::size_t>(c)] + b[static_cast<std::size_t>(c)];
+      if constexpr (Relu)
+        for (index_t c = 0; c < C; ++c) y[c] = std::max(T(0), rp ? y[c] + rp[n * C + c] : y[c]);
     });
   } else {
-    detail::bn_apply(g, [&](index_t c, index_t off, index_t len) {
+    bn_apply(g, [&](index_t c, index_t off, index_t len) {
       const auto k = static_cast<std::size_t>(c);
-      detail::UArray<T>(yp + off, len) = detail::CUArray<T>(xp + off, len) * a[k] + b[k];
+      const auto z = CUArray<T>(xp + off, len) * a[k] + b[k];
+      if constexpr (!Relu)
+        UArray<T>(yp + off, len) = z;
+      else if (rp)
+        UArray<T>(yp + off, len) = (z + CUArray<T>(rp + off, len)).max(T(0));
+      else
+        UArray<T>(yp + off, len) = z.max(T(0));
     });
   }
 
+  // Backward (per channel, M values, xhat = (x - mu) * istd, istd = 1/sqrt(var+eps)), with
+  // g the gradient reaching z (for Relu: gy where y > 0, else 0; also the residual's gradient):
+  //   dweight += sum g*xhat,  dbias += sum g.
+  //   eval (mu, var constant): dx += g * weight * istd.
+  //   train (mu, var depend on x): with dxhat = g*weight,
+  //     dvar = sum dxhat (x-mu) * (-1/2) istd^3,  dmu = -istd sum dxhat  (the dvar term
+  //     through mu vanishes since sum (x-mu) = 0), dx = dxhat istd + dvar 2(x-mu)/M + dmu/M
+  //     = weight istd (g - sum(g)/M - xhat sum(g xhat)/M).
   const Tensor<T> wv = weight.value();
-  auto backward = [x, weight, bias, xv, wv, g, M, train, mean = std::move(mean), istd = std::move(istd)](
+  const Tensor<T> yv = Relu ? out : Tensor<T>();  // shallow: the gate
+  const Var<T> rvar = residual ? *residual : Var<T>();
+  auto backward = [x, weight, bias, rvar, xv, wv, yv, g, M, train, mean = std::move(mean), istd = std::move(istd)](
                       Context<T>& c, const Tensor<T>& gy) {
     const GradSlot<T> gx = c.grad_slot(x);  // fresh: assign dx, else add
+    const GradSlot<T> gr = Relu && rvar.defined() ? c.grad_slot(rvar) : GradSlot<T>{};  // after gx: may alias it
     Tensor<T>* gw = c.grad_sink(weight);
     Tensor<T>* gb = c.grad_sink(bias);
     const T* xp = xv.data();
     const T* gp = gy.data();
-    // sums[2c] = sum g, sums[2c+1] = sum g*(x - mu)
+    const T* yp = Relu ? yv.data() : nullptr;
     std::vector<T> mu(mean.size());
     for (std::size_t k = 0; k < mu.size(); ++k) mu[k] = static_cast<T>(mean[k]);
     const index_t C = g.C;
-    auto sums = g.S == 1 ? detail::bn_row_reduce(g, [&](index_t n, double* s1, double* s2) {
-      const T* x = xp + n * C;
-      const T* gr = gp + n * C;
+    // The gated gradient of [off, off + len): gp itself without Relu, else a per-thread copy.
+    auto gated = [&](index_t off, index_t len) -> const T* {
+      if constexpr (!Relu) return gp + off;
+      T* buf = bn_scratch<T>(len);
+      relu_gate(yp + off, gp + off, buf, len);
+      return buf;
+    };
+    // sums[2c] = sum g, sums[2c+1] = sum g*(x - mu)
+    auto sums = g.S == 1 ? bn_row_reduce(g, [&](index_t n, double* s1, double* s2) {
+      const T* xr = xp + n * C;
+      const T* gr = gated(n * C, C);
       for (index_t c = 0; c < C; ++c) {
         s1[c] += gr[c];
-        s2[c] += double(gr[c]) * double(x[c] - mu[static_cast<std::size_t>(c)]);
+        s2[c] += double(gr[c]) * double(xr[c] - mu[static_cast<std::size_t>(c)]);
       }
-    }) : detail::bn_reduce(g, [&](index_t ch, index_t off, index_t len, double* a) {
-      const auto gg = detail::CUArray<T>(gp + off, len);
-      a[0] += static_cast<double>(gg.sum());
-      a[1] += static_cast<double>((gg * (detail::CUArray<T>(xp + off, len) - mu[static_cast<std::size_t>(ch)])).sum());
+    }) : bn_reduce(g, [&](index_t ch, index_t off, index_t len, double* acc) {
+      const auto gg = CUArray<T>(gated(off, len), len);
+      acc[0] += static_cast<double>(gg.sum());
+      acc[1] += static_cast<double>((gg * (CUArray<T>(xp + off, len) - mu[static_cast<std::size_t>(ch)])).sum());
     });
     for (index_t ch = 0; ch < g.C; ++ch) {
       const auto k = static_cast<std::size_t>(ch);
       if (gw) (*gw)[ch] += static_cast<T>(sums[2 * k + 1] * istd[k]);  // sum g*xhat
       if (gb) (*gb)[ch] += static_cast<T>(sums[2 * k]);
     }
-    if (!gx) return;
+    if (!gx && !gr) return;
     // dx = k1 g + k2 (x - mu) + k3 per channel.
     std::vector<T> k1(static_cast<std::size_t>(g.C)), k2(k1.size()), k3(k1.size());
     for (index_t ch = 0; ch < g.C; ++ch) {
       const auto k = static_cast<std::size_t>(ch);
       const double A = double(wv[ch]) * istd[k];
       k1[k] = static_cast<T>(A);
-      if (train) {
-        const double sgx = sums[2 * k + 1] * istd[k];  // sum g*xhat
-        k2[k] = static_cast<T>(-A * istd[k] * sgx / double(M));
-        k3[k] = static_cast<T>(-A * sums[2 * k] / double(M));
-      } else {
-        k2[k] = T(0);
-        k3[k] = T(0);
-      }
+      k2[k] = train ? static_cast<T>(-A * istd[k] * (sums[2 * k + 1] * istd[k]) / double(M)) : T(0);
+      k3[k] = train ? static_cast<T>(-A * sums[2 * k] / double(M)) : T(0);
     }
-    T* dxp = gx->data();
-    const bool fresh = gx.fresh;
+    T* dxp = gx ? gx->data() : nullptr;
+    T* drp = gr ? gr->data() : nullptr;
+    const bool fresh = gx.fresh, rfresh = gr.fresh;
+    // One run [off, off + len) of channel k: dx (and the residual's gradient) from it.
+    auto run = [&](std::size_t k, index_t off, index_t len) {
+      const T* gg = gated(off, len);
+      if (dxp) {
+        const auto v = CUArray<T>(gg, len) * k1[k] + (CUArray<T>(xp + off, len) - mu[k]) * k2[k] + k3[k];
+        if (fresh)
+          UArray<T>(dxp + off, len) = v;
+        else
+          UArray<T>(dxp + off, len) += v;
+      }
+      if (drp) {  // after dx: the residual may be x itself
+        if (rfresh)
+          UArray<T>(drp + off, len) = CUArray<T>(gg, len);
+        else
+          UArray<T>(drp + off, len) += CUArray<T>(gg, len);
+      }
+    };
     if (g.S == 1) {
-      detail::bn_row_apply(g, [&](index_t n) {
-        const T* x = xp + n * C;
-        const T* gr = gp + n * C;
-        T* dx = dxp + n * C;
-        for (index_t c = 0; c < C; ++c) {
-          const auto k = static_cast<std::size_t>(c);
-          const T v = gr[c] * k1[k] + (x[c] - mu[k]) * k2[k] + k3[k];
-          dx[c] = fresh ? v : dx[c] + v;
+      bn_row_apply(g, [&](index_t n) {
+        if constexpr (!Relu) {  // the common [N, C] case: one fused loop over the row
+          const T* xr = xp + n * C;
+          const T* gr = gp + n * C;
+          T* dx = dxp + n * C;
+          for (index_t c = 0; c < C; ++c) {
+            const auto k = static_cast<std::size_t>(c);
+            const T v = gr[c] * k1[k] + (xr[c] - mu[k]) * k2[k] + k3[k];
+            dx[c] = fresh ? v : dx[c] + v;
+          }
+        } else {
+          for (index_t c = 0; c < C; ++c) run(static_cast<std::size_t>(c), n * C + c, 1);
         }
       });
       return;
     }
-    detail::bn_apply(g, [&](index_t ch, index_t off, index_t len) {
-      const auto k = static_cast<std::size_t>(ch);
-      const auto v =
-          detail::CUArray<T>(gp + off, len) * k1[k] + (detail::CUArray<T>(xp + off, len) - mu[k]) * k2[k] + k3[k];
-      if (fresh)
-        detail::UArray<T>(dxp + off, len) = v;
-      else
-        detail::UArray<T>(dxp + off, len) += v;
-    });
+    bn_apply(g, [&](index_t ch, index_t off, index_t len) { run(static_cast<std::size_t>(ch), off, len); });
   };
-  return ctx.record("batch_norm", std::move(out), {x, weight, bias}, std::move(backward));
+  if (residual) return ctx.record(name, std::move(out), {x, weight, bias, *residual}, std::move(backward));
+  return ctx.record(name, std::move(out), {x, weight, bias}, std::move(backward));
+}
+
+}  // namespace detail
+
+/// PyTorch's batch_norm: y = (x - mu) / sqrt(var + eps) * weight[c] + bias[c] (see the top).
+template <class T>
+Var<T> batch_norm(const Var<T>& x, const Var<T>& weight, const Var<T>& bias, Tensor<T>& running_mean,
+                  Tensor<T>& running_var, BatchNormOptions o = {}) {
+  return detail::bn_op<false, T>("batch_norm", x, weight, bias, running_mean, running_var, o, nullptr);
+}
+
+/// relu(batch_norm(x) + residual) (residual optional, of x's shape) in one op: the
+/// ResNet pattern conv-bn-relu and conv-bn-add-relu in training, one pass over memory
+/// forward instead of three and no intermediate z, z + r or their gradients kept.
+/// Same values as the composition up to rounding.
+template <class T>
+Var<T> batch_norm_relu(const Var<T>& x, const Var<T>& weight, const Var<T>& bias, Tensor<T>& running_mean,
+                       Tensor<T>& running_var, BatchNormOptions o = {},
+                       const std::type_identity_t<Var<T>>* residual = nullptr) {
+  return detail::bn_op<true, T>("batch_norm_relu", x, weight, bias, running_mean, running_var, o, residual);
 }
 
 }  // namespace mssplace::ops
