@@ -136,4 +136,42 @@ TEST_SUITE("kernels") {
     CHECK(check(c, o, run(GemmKernel::avx2), 1.0f, 1.0f) < 1e-4);
     CHECK(check(c, o, run(GemmKernel::automatic), 1.0f, 1.0f) < 1e-4);
   }
+
+  TEST_CASE("gemm_packed: op(A) packed once gives gemm's bits, on every kernel, with several B") {
+    struct Restore {
+      int threads = num_threads();
+      ~Restore() {
+        kernels::gemm_kernel() = GemmKernel::automatic;
+        set_num_threads(threads);
+      }
+    } restore;
+    set_num_threads(1);  // one thread's view, as inside the Winograd conv's parallel region
+    for (GemmKernel k : {GemmKernel::library, GemmKernel::avx512, GemmKernel::avx2}) {
+      kernels::gemm_kernel() = k;
+      std::uint64_t seed = 200;
+      for (const Case& c : cases) {
+        const Operands o = operands(c, seed += 5);
+        const Operands o2 = operands(c, seed + 1000);  // a second B for the same packed A
+        CAPTURE(int(k));
+        CAPTURE(c.ta);
+        CAPTURE(c.tb);
+        CAPTURE(c.M);
+        CAPTURE(c.N);
+        CAPTURE(c.K);
+        std::vector<float> want = o.C, got = o.C, want2 = o.C, got2 = o.C;
+        {
+          const kernels::PackedA pa = kernels::pack_a(c.ta, c.M, c.K, o.A.data(), o.lda);
+          CHECK(pa.kernel == (kernels::single_thread_sgemm()));
+          kernels::gemm_packed(pa, c.tb, c.N, 0.75f, o.B.data(), o.ldb, 0.5f, got.data(), o.ldc);
+          kernels::gemm_packed(pa, c.tb, c.N, 0.75f, o2.B.data(), o2.ldb, 0.0f, got2.data(), o.ldc);
+          kernels::gemm<float>(c.ta, c.tb, c.M, c.N, c.K, 0.75f, o.A.data(), o.lda, o.B.data(), o.ldb, 0.5f,
+                               want.data(), o.ldc);
+          kernels::gemm<float>(c.ta, c.tb, c.M, c.N, c.K, 0.75f, o.A.data(), o.lda, o2.B.data(), o2.ldb, 0.0f,
+                               want2.data(), o.ldc);
+        }
+        CHECK(got == want);
+        CHECK(got2 == want2);
+      }
+    }
+  }
 }

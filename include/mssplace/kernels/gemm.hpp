@@ -128,4 +128,47 @@ template <class T>
   gemm_eigen(ta, tb, M, N, K, alpha, A, lda, B, ldb, beta, C, ldc);
 }
 
+/// op(A) [M, K] of float GEMMs that reuse one A with many B (the Winograd conv's
+/// transformed weights over its tile blocks), packed once for the kernel that
+/// single-threaded GEMMs use where it is made (inside a parallel region or with one
+/// thread: the one gemm() would pick). Elsewhere (the library's kernel, or many
+/// threads) it keeps only the pointer and gemm_packed is gemm. Results are bit for
+/// bit those of gemm(): the same packs and micro-kernel calls, done once.
+struct PackedA {
+  GemmKernel kernel = GemmKernel::library;
+  bool ta = false;
+  index_t M = 0, K = 0, lda = 0;
+  const float* A = nullptr;
+  Tensor<float> panels;  ///< pack_a_whole's layout for `kernel` (empty for library)
+};
+
+inline PackedA pack_a(bool ta, index_t M, index_t K, const float* A, index_t lda) {
+  PackedA p{GemmKernel::library, ta, M, K, lda, A, {}};
+#if MSSPLACE_X86_DISPATCH
+  if (M > 0 && K > 0 && (in_parallel() || num_threads() == 1)) {
+    p.kernel = single_thread_sgemm();
+    if (p.kernel == GemmKernel::avx512) {
+      p.panels = Tensor<float>::empty(Shape{packed_a_floats<avx512::Kernel>(M, K)});
+      pack_a_whole<avx512::Kernel>(ta, M, K, A, lda, p.panels.data());
+    } else if (p.kernel == GemmKernel::avx2) {
+      p.panels = Tensor<float>::empty(Shape{packed_a_floats<avx2::Kernel>(M, K)});
+      pack_a_whole<avx2::Kernel>(ta, M, K, A, lda, p.panels.data());
+    }
+  }
+#endif
+  return p;
+}
+
+/// C[M, N] = alpha op(A) op(B) + beta C with op(A) from pack_a.
+inline void gemm_packed(const PackedA& a, bool tb, index_t N, float alpha, const float* B, index_t ldb, float beta, float* C,
+                        index_t ldc) {
+#if MSSPLACE_X86_DISPATCH
+  if (a.kernel == GemmKernel::avx512)
+    return blocked_sgemm<avx512::Kernel>(a.ta, tb, a.M, N, a.K, alpha, a.A, a.lda, B, ldb, beta, C, ldc, a.panels.data());
+  if (a.kernel == GemmKernel::avx2)
+    return blocked_sgemm<avx2::Kernel>(a.ta, tb, a.M, N, a.K, alpha, a.A, a.lda, B, ldb, beta, C, ldc, a.panels.data());
+#endif
+  gemm<float>(a.ta, tb, a.M, N, a.K, alpha, a.A, a.lda, B, ldb, beta, C, ldc);
+}
+
 }  // namespace mssplace::kernels

@@ -59,7 +59,7 @@ MSSPLACE_TARGET_AVX512 inline __mmask16 first_lanes(index_t n) { return n >= 16 
 
 /// dst[k * stride + q] = src[q * lds + k] for q < rows (zero for rows <= q < width),
 /// k < kc: rows of a row-major matrix become k-major columns, 16 x 16 at a time.
-MSSPLACE_TARGET_AVX512 inline void pack_transposed(const float* src, index_t lds, index_t rows, index_t width, index_t kc, float* dst,
+[[gnu::always_inline]] MSSPLACE_TARGET_AVX512 inline void pack_transposed(const float* src, index_t lds, index_t rows, index_t width, index_t kc, float* dst,
                             index_t stride) {
   for (index_t k0 = 0; k0 < kc; k0 += 16) {
     const index_t kn = std::min<index_t>(16, kc - k0);

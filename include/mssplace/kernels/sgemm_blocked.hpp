@@ -14,9 +14,33 @@
 
 namespace mssplace::kernels {
 
+/// Floats of op(A) [M, K] packed whole for Kernel (pack_a_whole): every K-block's strips.
+template <class Kernel>
+index_t packed_a_floats(index_t M, index_t K) {
+  return (M + Kernel::mr - 1) / Kernel::mr * Kernel::mr * K;
+}
+/// Where blocked_sgemm reads the (k0, m0) block of a whole pack: K-block k0 starts at
+/// Mpad k0 (each of its strips holds kc columns), its row block m0 at m0 kc within it.
+template <class Kernel>
+index_t packed_a_offset(index_t M, index_t K, index_t k0, index_t m0) {
+  static_assert(Kernel::mc % Kernel::mr == 0, "Kernel: mc must be a multiple of mr");
+  const index_t kc = std::min(Kernel::kc, K - k0);
+  return (M + Kernel::mr - 1) / Kernel::mr * Kernel::mr * k0 + m0 * kc;
+}
+/// Packs all of op(A) [M, K] once, the way blocked_sgemm packs it block by block, for
+/// products that reuse one A with many B (the Winograd conv's transformed weights).
+template <class Kernel>
+void pack_a_whole(bool ta, index_t M, index_t K, const float* A, index_t lda, float* Ap) {
+  for (index_t k0 = 0; k0 < K; k0 += Kernel::kc)
+    for (index_t m0 = 0; m0 < M; m0 += Kernel::mc)
+      Kernel::pack_a(ta, std::min(Kernel::mc, M - m0), k0, std::min(Kernel::kc, K - k0), ta ? A + m0 : A + m0 * lda, lda,
+                     Ap + packed_a_offset<Kernel>(M, K, k0, m0));
+}
+
+/// packed_a: op(A) packed whole by pack_a_whole (then A, lda and ta are not read), or null.
 template <class Kernel>
 void blocked_sgemm(bool ta, bool tb, index_t M, index_t N, index_t K, float alpha, const float* A, index_t lda,
-                   const float* B, index_t ldb, float beta, float* C, index_t ldc) {
+                   const float* B, index_t ldb, float beta, float* C, index_t ldc, const float* packed_a = nullptr) {
   constexpr index_t MR = Kernel::mr, NR = Kernel::nr, KC = Kernel::kc, MC = Kernel::mc;
   if (M <= 0 || N <= 0) return;
   if (K <= 0) {  // C = beta C
@@ -26,20 +50,24 @@ void blocked_sgemm(bool ta, bool tb, index_t M, index_t N, index_t K, float alph
   }
   const index_t mc = std::min(MC, (M + MR - 1) / MR * MR), kcmax = std::min(K, KC);
   // Pool storage: no page faults per call (core/allocator.hpp).
-  Tensor<float> packs = Tensor<float>::empty(Shape{mc * kcmax + kcmax * NR});
+  Tensor<float> packs = Tensor<float>::empty(Shape{(packed_a ? 0 : mc * kcmax) + kcmax * NR});
   float* Ap = packs.data();
-  float* Bp = Ap + mc * kcmax;
+  float* Bp = Ap + (packed_a ? 0 : mc * kcmax);
   for (index_t k0 = 0; k0 < K; k0 += KC) {
     const index_t kc = std::min(KC, K - k0);
     const float b = k0 == 0 ? beta : 1.0f;  // later K-blocks accumulate onto the first's result
     for (index_t m0 = 0; m0 < M; m0 += MC) {
       const index_t mb = std::min(MC, M - m0);
-      Kernel::pack_a(ta, mb, k0, kc, ta ? A + m0 : A + m0 * lda, lda, Ap);
+      const float* Ab = Ap;
+      if (packed_a)
+        Ab = packed_a + packed_a_offset<Kernel>(M, K, k0, m0);
+      else
+        Kernel::pack_a(ta, mb, k0, kc, ta ? A + m0 : A + m0 * lda, lda, Ap);
       for (index_t j0 = 0; j0 < N; j0 += NR) {
         Kernel::pack_b(tb, N, k0, kc, j0, B, ldb, Bp);  // again per A block: K x N x M / MC copies, << 2 M N K flops
         const index_t nr = std::min(NR, N - j0);
         for (index_t i0 = 0; i0 < mb; i0 += MR)
-          Kernel::micro(kc, Ap + i0 * kc, Bp, C + (m0 + i0) * ldc + j0, ldc, std::min(MR, mb - i0), nr, alpha, b);
+          Kernel::micro(kc, Ab + i0 * kc, Bp, C + (m0 + i0) * ldc + j0, ldc, std::min(MR, mb - i0), nr, alpha, b);
       }
     }
   }

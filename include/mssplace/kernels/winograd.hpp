@@ -23,7 +23,8 @@
 // rows [r0, r1) holds T = (r1 - r0) * tiles_x tiles, so small images from
 // several batch items share one block and the GEMMs stay wide. Every 1-D
 // transform is one call of `lanes`: a constant matrix applied across the tiles
-// of a row, 16 tiles at a time through local arrays (vectorised by gcc).
+// of a row, 16 tiles at a time through local arrays (vectorised by gcc). The float
+// U[xi] are packed for the GEMM kernel once per call, not once per tile block.
 #include <algorithm>
 #include <type_traits>
 #include <vector>
@@ -32,6 +33,7 @@
 #include "mssplace/core/parallel.hpp"
 #include "mssplace/core/tensor.hpp"
 #include "mssplace/kernels/gemm.hpp"
+#include "mssplace/kernels/strided.hpp"
 
 namespace mssplace::kernels::winograd {
 
@@ -193,10 +195,12 @@ void input_transform(const T* x, const Geom& g, index_t r0, index_t r1, index_t 
   constexpr int a = m + 2;
   const index_t tx = g.tx(), ty = g.ty(), Wp = m * tx + 2, HW = g.H * g.W, CT = g.C * Tb;
   const index_t Pw = round_lanes(m * round_lanes(tx) + a);  // row pitch: room for full-width lanes
+  const index_t tr = round_lanes(tx);
+  const int vl = strided::block_lanes();
   parallel_for_isa(c0, c1, [&](index_t c) {
-    T* buf = scratch<T>(static_cast<std::size_t>(2 * a * Pw)).data();
-    T *d[a], *R[a];  // d[k]: padded patch row k; R[i]: B^T over rows, every column
-    for (int k = 0; k < a; ++k) d[k] = buf + k * Pw, R[k] = buf + (a + k) * Pw;
+    T* buf = scratch<T>(static_cast<std::size_t>(2 * a * Pw + a * tr)).data();
+    T *d[a], *R[a], *P[a];  // d[k]: padded patch row k; R[i]: B^T over rows, every column; P: R[i]'s phases
+    for (int k = 0; k < a; ++k) d[k] = buf + k * Pw, R[k] = buf + (a + k) * Pw, P[k] = buf + 2 * a * Pw + k * tr;
     for (index_t r = r0; r < r1; ++r) {
       const index_t n = r / ty, y0 = m * (r % ty) - g.pad;
       const T* xc = x + n * g.C * HW + c * HW;
@@ -210,10 +214,15 @@ void input_transform(const T* x, const Geom& g, index_t r0, index_t r1, index_t 
       lanes<Tiles<m>::BT, false, 1>(d, Pw, R);
       T* vt = V + c * Tb + (r - r0) * tx;
       for (int i = 0; i < a; ++i) {  // B over columns: tile j reads columns m j .. m j + a - 1
-        const T* in[a];
         T* out[a];
-        for (int k = 0; k < a; ++k) in[k] = R[i] + k, out[k] = vt + (a * i + k) * CT;
-        lanes<Tiles<m>::BT, false, m>(in, tx, out);
+        const T* in[a];
+        for (int k = 0; k < a; ++k) out[k] = vt + (a * i + k) * CT, in[k] = R[i] + k;
+        if (vl) {  // the phases P[k][j] = R[i][m j + k] by shuffles, then unit-stride lanes
+          strided::gather_phases<m, a>(R[i], Pw, tx, P, tr, vl);
+          lanes<Tiles<m>::BT, false, 1>(P, tx, out);
+        } else {
+          lanes<Tiles<m>::BT, false, m>(in, tx, out);
+        }
       }
     }
   });
@@ -225,6 +234,7 @@ void input_transform_adjoint(const T* dV, const Geom& g, index_t r0, index_t r1,
                              index_t Tb) {
   constexpr int a = m + 2;
   const index_t tx = g.tx(), ty = g.ty(), Wp = m * tx + 2, HW = g.H * g.W, CT = g.C * Tb, tr = round_lanes(tx);
+  const int vl = strided::block_lanes();
   parallel_for_isa(c0, c1, [&](index_t c) {
     T* buf = scratch<T>(static_cast<std::size_t>((a * a + a) * tr + Wp)).data();
     T *Rr[a][a], *E[a], *Rw = buf + (a * a + a) * tr;  // Rr[p][k]: rows combined, per column index k
@@ -247,9 +257,7 @@ void input_transform_adjoint(const T* dV, const Geom& g, index_t r0, index_t r1,
         const index_t iy = y0 + p;
         if (iy < 0 || iy >= g.H) continue;
         lanes<Tiles<m>::BT, true, 1>(Rr[p], tx, E);
-        std::fill_n(Rw, Wp, T(0));  // the padded row; tile j adds E[b][j] at column m j + b
-        for (int b = 0; b < a; ++b)
-          for (index_t j = 0; j < tx; ++j) Rw[m * j + b] += E[b][j];
+        strided::overlap_add<m, a>(E, tx, Rw, Wp, vl);  // the padded row; tile j adds E[b][j] at column m j + b
         T* __restrict xr = xc + iy * g.W - g.pad;
         for (index_t q = q0; q < q1; ++q) xr[q] += Rw[q];
       }
@@ -263,6 +271,7 @@ void output_transform(const T* M, const Geom& g, index_t r0, index_t r1, index_t
                       bool accumulate, T* y, index_t Tb) {
   constexpr int a = m + 2;
   const index_t tx = g.tx(), ty = g.ty(), P = g.Ho * g.Wo, OT = g.O * Tb, tr = round_lanes(tx);
+  const int vl = strided::block_lanes();
   parallel_for_isa(o0, o1, [&](index_t o) {
     T* buf = scratch<T>(static_cast<std::size_t>((m * a + m) * tr)).data();
     T *S[m][a], *Y[m];  // S[i][k]: A^T over rows; Y[l]: output column l of each tile
@@ -284,15 +293,11 @@ void output_transform(const T* M, const Geom& g, index_t r0, index_t r1, index_t
       T* yo = y + n * g.O * P + o * P;
       for (int i = 0; i < m && oy + i < g.Ho; ++i) {
         lanes<Tiles<m>::AT, false, 1>(S[i], tx, Y);  // A over columns
-        T* yr = yo + (oy + i) * g.Wo;
-        for (int l = 0; l < m; ++l) {
-          const index_t nj = (g.Wo - l + m - 1) / m;  // tiles whose column l is inside the image
-          const T* yl = Y[l];
-          if (accumulate)
-            for (index_t j = 0; j < nj; ++j) yr[m * j + l] += yl[j] + b;
-          else
-            for (index_t j = 0; j < nj; ++j) yr[m * j + l] = yl[j] + b;
-        }
+        T* yr = yo + (oy + i) * g.Wo;  // yr[m j + l] = Y[l][j] + b inside the image
+        if (accumulate)
+          strided::scatter_phases<m, true>(Y, tx, b, yr, g.Wo, vl);
+        else
+          strided::scatter_phases<m, false>(Y, tx, b, yr, g.Wo, vl);
       }
     }
   });
@@ -303,6 +308,8 @@ template <int m, class T>
 void grad_transform(const T* dy, const Geom& g, index_t r0, index_t r1, index_t o0, index_t o1, T* Mdy, index_t Tb) {
   constexpr int a = m + 2;
   const index_t tx = g.tx(), ty = g.ty(), P = g.Ho * g.Wo, OT = g.O * Tb, tr = round_lanes(tx);
+  const index_t inside = g.Wo / m;  // tiles whose m columns are all inside the image
+  const int vl = strided::block_lanes();
   parallel_for_isa(o0, o1, [&](index_t o) {
     T* buf = scratch<T>(static_cast<std::size_t>((m + m * a) * tr)).data();
     T *Ph[m], *Q[m][a];  // Ph[l]: column l of each tile of one dY row; Q[i][k]: A over columns
@@ -319,11 +326,9 @@ void grad_transform(const T* dy, const Geom& g, index_t r0, index_t r1, index_t 
           continue;
         }
         const T* yr = yo + (oy + i) * g.Wo;
-        for (int l = 0; l < m; ++l) {
-          const index_t nj = (g.Wo - l + m - 1) / m;
-          for (index_t j = 0; j < nj; ++j) Ph[l][j] = yr[m * j + l];
-          std::fill(Ph[l] + nj, Ph[l] + tx, T(0));
-        }
+        strided::gather_phases<m, m>(yr, g.Wo, inside, Ph, tr, vl);  // Ph[l][j] = yr[m j + l]
+        for (index_t j = inside; j < tx; ++j)                   // the last tile, cut by the edge: 0 outside
+          for (int l = 0; l < m; ++l) Ph[l][j] = m * j + l < g.Wo ? yr[m * j + l] : T(0);
         lanes<Tiles<m>::AT, true, 1>(Ph, tx, Q[i]);
       }
       T* mt = Mdy + o * Tb + (r - r0) * tx;
@@ -384,19 +389,50 @@ void for_tile_blocks(const Geom& g, index_t n0, index_t n1, F&& f) {
   }
 }
 
+/// The alpha^2 matrices U[xi] (O x C, or their transposes) as GEMM left operands, packed
+/// once per call for float (kernels::pack_a) instead of once per tile block; for double,
+/// plain pointers into U.
+template <class T>
+struct WeightOperands {
+  const T* U;
+  index_t O, C;
+  bool ta;
+  std::vector<PackedA> packed;
+  WeightOperands(const T* u, const Geom& g, bool transposed, bool several_blocks)
+      : U(u), O(g.O), C(g.C), ta(transposed) {
+    if constexpr (std::is_same_v<T, float>) {
+      if (!several_blocks) return;  // one tile block: each U[xi] is packed once by gemm anyway
+      packed.reserve(static_cast<std::size_t>(g.a2()));
+      for (index_t xi = 0; xi < g.a2(); ++xi)
+        packed.push_back(pack_a(ta, ta ? C : O, ta ? O : C, U + xi * O * C, C));
+    }
+  }
+  /// out[xi] (rows x T1) = op(U[xi]) in[xi] (T1 columns, row stride ld).
+  void multiply(index_t xi, index_t T1, const T* in, index_t ld, T* out) const {
+    if constexpr (std::is_same_v<T, float>) {
+      if (!packed.empty())
+        return gemm_packed(packed[static_cast<std::size_t>(xi)], false, T1, 1.0f, in, ld, 0.0f, out, ld);
+    }
+    gemm<T>(ta, false, ta ? C : O, T1, ta ? O : C, T(1), U + xi * O * C, C, in, ld, T(0), out, ld);
+  }
+};
+
+/// True when for_tile_blocks(g, n0, n1) runs more than one block.
+inline bool several_blocks(const Geom& g, index_t n0, index_t n1) { return (n1 - n0) * g.ty() > block_rows(g); }
+
 template <int m, class T>
 void forward_m(const T* x, const T* U, const T* bias, const Geom& g, index_t n0, index_t n1, T* y) {
+  const WeightOperands<T> u(U, g, false, several_blocks(g, n0, n1));
   for_tile_blocks<T>(g, n0, n1, [&](index_t r0, index_t r1, index_t T1, T* V, T* M, index_t ld) {
     input_transform<m>(x, g, r0, r1, 0, g.C, V, ld);
-    for (index_t xi = 0; xi < g.a2(); ++xi)
-      gemm<T>(false, false, g.O, T1, g.C, T(1), U + xi * g.O * g.C, g.C, V + xi * g.C * ld, ld, T(0),
-              M + xi * g.O * ld, ld);
+    for (index_t xi = 0; xi < g.a2(); ++xi) u.multiply(xi, T1, V + xi * g.C * ld, ld, M + xi * g.O * ld);
     output_transform<m>(M, g, r0, r1, 0, g.O, bias, false, y, ld);
   });
 }
 
 template <int m, class T>
 void backward_m(const T* x, const T* dy, const T* U, const Geom& g, index_t n0, index_t n1, T* dU, T* dx) {
+  const WeightOperands<T> ut(U, g, true, dx && several_blocks(g, n0, n1));
   for_tile_blocks<T>(g, n0, n1, [&](index_t r0, index_t r1, index_t T1, T* V, T* M, index_t ld) {
     grad_transform<m>(dy, g, r0, r1, 0, g.O, M, ld);
     if (dU) {
@@ -406,9 +442,7 @@ void backward_m(const T* x, const T* dy, const T* U, const Geom& g, index_t n0, 
                 dU + xi * g.O * g.C, g.C);
     }
     if (dx) {
-      for (index_t xi = 0; xi < g.a2(); ++xi)
-        gemm<T>(true, false, g.C, T1, g.O, T(1), U + xi * g.O * g.C, g.C, M + xi * g.O * ld, ld, T(0),
-                V + xi * g.C * ld, ld);
+      for (index_t xi = 0; xi < g.a2(); ++xi) ut.multiply(xi, T1, M + xi * g.O * ld, ld, V + xi * g.C * ld);
       input_transform_adjoint<m>(V, g, r0, r1, 0, g.C, dx, ld);
     }
   });
