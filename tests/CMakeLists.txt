@@ -5,23 +5,32 @@
 find_package(doctest REQUIRED)
 include(doctest)
 
-add_library(mssplace_test_main OBJECT support/main.cpp)
-target_link_libraries(mssplace_test_main PUBLIC mssplace doctest::doctest)
-
-# Everything a test needs to find its golden files and the shared real data.
-add_library(mssplace_test_support INTERFACE)
-target_link_libraries(mssplace_test_support INTERFACE mssplace mssplace_app mssplace_warnings mssplace_native doctest::doctest)
-if(TARGET mssplace::hnswlib)  # tests/eval/hnsw.test.cpp
-  target_link_libraries(mssplace_test_support INTERFACE mssplace::hnswlib)
-endif()
-target_include_directories(mssplace_test_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
-target_compile_definitions(mssplace_test_support INTERFACE
-  MSSPLACE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-  MSSPLACE_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden"
-  MSSPLACE_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data"
-  MSSPLACE_PROJECT_VERSION="${PROJECT_VERSION}")
 set(MSSPLACE_TEST_OPT "-O2" CACHE STRING "Optimisation flag of the tests (the sanitizer build uses -O1)")
-target_compile_options(mssplace_test_support INTERFACE ${MSSPLACE_TEST_OPT})
+
+# Everything a test needs to find its golden files and the shared real data: <name>, an
+# interface target, and <name>_main, the doctest main <main_src> (an object library).
+# NATIVE: with -march=native (mssplace_native); without it, as a user's plain build compiles.
+function(mssplace_add_test_support name main_src)
+  cmake_parse_arguments(PARSE_ARGV 2 arg "NATIVE" "" "")
+  add_library(${name}_main OBJECT ${main_src})
+  target_link_libraries(${name}_main PUBLIC mssplace doctest::doctest)
+  add_library(${name} INTERFACE)
+  target_link_libraries(${name} INTERFACE mssplace mssplace_app mssplace_warnings doctest::doctest)
+  if(arg_NATIVE)
+    target_link_libraries(${name} INTERFACE mssplace_native)
+  endif()
+  if(TARGET mssplace::hnswlib)  # tests/eval/hnsw.test.cpp
+    target_link_libraries(${name} INTERFACE mssplace::hnswlib)
+  endif()
+  target_include_directories(${name} INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(${name} INTERFACE
+    MSSPLACE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    MSSPLACE_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden"
+    MSSPLACE_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data"
+    MSSPLACE_PROJECT_VERSION="${PROJECT_VERSION}")
+  target_compile_options(${name} INTERFACE ${MSSPLACE_TEST_OPT})
+endfunction()
+mssplace_add_test_support(mssplace_test_support support/main.cpp NATIVE)
 # A subset of test folders or files (;-list of "dir" or "dir/name" for dir/name.test.cpp,
 # e.g. the sanitizer build's, scripts/sanitize.sh); empty = every folder
 # plus the header, ODR, compile-fail and install checks.
@@ -54,7 +63,7 @@ foreach(dir IN LISTS _test_dirs)
     set(_srcs ${_keep})
   endif()
   string(REPLACE "/" "_" exe "test_${dir}")
-  add_executable(${exe} ${_srcs} $<TARGET_OBJECTS:mssplace_test_main>)
+  add_executable(${exe} ${_srcs} $<TARGET_OBJECTS:mssplace_test_support_main>)
   target_link_libraries(${exe} PRIVATE mssplace_test_support)
   # A ctest entry that runs no test case fails (a ';' in a TEST_CASE name splits
   # it into entries that match nothing and would otherwise "pass").
@@ -69,17 +78,7 @@ endforeach()
 set(MSSPLACE_PORTABLE_TESTS "kernels;ops;sparse;eval/knn;train/triplet" CACHE STRING
     "Test folders or files rebuilt without -march and run on every instruction-set path (empty = none)")
 if(NOT MSSPLACE_TEST_DIRS AND MSSPLACE_PORTABLE_TESTS)
-  add_library(mssplace_test_portable_main OBJECT support/isa_main.cpp)
-  target_link_libraries(mssplace_test_portable_main PUBLIC mssplace doctest::doctest)
-  add_library(mssplace_test_support_portable INTERFACE)
-  target_link_libraries(mssplace_test_support_portable INTERFACE mssplace mssplace_app mssplace_warnings doctest::doctest)
-  target_include_directories(mssplace_test_support_portable INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
-  target_compile_definitions(mssplace_test_support_portable INTERFACE
-    MSSPLACE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-    MSSPLACE_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden"
-    MSSPLACE_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data"
-    MSSPLACE_PROJECT_VERSION="${PROJECT_VERSION}")
-  target_compile_options(mssplace_test_support_portable INTERFACE ${MSSPLACE_TEST_OPT})
+  mssplace_add_test_support(mssplace_test_support_portable support/isa_main.cpp)
   foreach(item IN LISTS MSSPLACE_PORTABLE_TESTS)
     if(IS_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/${item})
       file(GLOB _srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${item}/*.test.cpp)
@@ -87,7 +86,7 @@ if(NOT MSSPLACE_TEST_DIRS AND MSSPLACE_PORTABLE_TESTS)
       set(_srcs ${CMAKE_CURRENT_SOURCE_DIR}/${item}.test.cpp)
     endif()
     string(REPLACE "/" "_" exe "test_portable_${item}")
-    add_executable(${exe} ${_srcs} $<TARGET_OBJECTS:mssplace_test_portable_main>)
+    add_executable(${exe} ${_srcs} $<TARGET_OBJECTS:mssplace_test_support_portable_main>)
     target_link_libraries(${exe} PRIVATE mssplace_test_support_portable)
     foreach(isa avx512 avx2 generic)
       add_test(NAME portable/${isa}/${item} COMMAND ${exe} WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
