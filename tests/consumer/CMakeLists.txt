@@ -7,8 +7,9 @@ else()
 endif()
 add_executable(consumer main.cpp)
 target_link_libraries(consumer PRIVATE mssplace::mssplace)
-# The compiled float models, when the package has them (MSSPLACE_BUILD_PREBUILT).
+# The compiled float models, when the package has them (MSSPLACE_BUILD_PREBUILT): the
+# compile probe (tools/compile_probe/umbrella_list.cpp) as a consumer of mssplace::prebuilt.
 if(TARGET mssplace::prebuilt)
-  add_executable(consumer_prebuilt prebuilt.cpp)
+  add_executable(consumer_prebuilt ${CMAKE_CURRENT_SOURCE_DIR}/../../tools/compile_probe/umbrella_list.cpp)
   target_link_libraries(consumer_prebuilt PRIVATE mssplace::prebuilt)
 endif()

@@ -23,7 +23,7 @@ endif()
 if(EXISTS ${WORK_DIR}/build/consumer_prebuilt)
   execute_process(COMMAND ${WORK_DIR}/build/consumer_prebuilt RESULT_VARIABLE rc OUTPUT_VARIABLE out)
   message(STATUS "${out}")
-  if(rc OR NOT out MATCHES "prebuilt ok")
+  if(rc OR NOT out MATCHES "ok \\(prebuilt\\)")  # it defined MSSPLACE_PREBUILT
     message(FATAL_ERROR "consumer_prebuilt run failed: ${rc} ${out}")
   endif()
 elseif(EXPECT_PREBUILT)
