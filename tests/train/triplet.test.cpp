@@ -92,8 +92,11 @@ TEST_SUITE("train") {
     CHECK(rf.stats.num_non_zero == rd.stats.num_non_zero);
     CHECK(rf.loss.item() == doctest::Approx(rd.loss.item()).epsilon(1e-5));
     auto pf = EuclideanDistance{}.pairs(xf, t.anchors, t.negatives);
-    for (std::size_t q = 0; q < t.size(); ++q)
+    auto pd = EuclideanDistance{}.pairs(xd, t.anchors, t.negatives);
+    for (std::size_t q = 0; q < t.size(); ++q) {
       CHECK(pf.value()[static_cast<index_t>(q)] == m[t.anchors[q] * b + t.negatives[q]]);
+      CHECK(pd.value()[static_cast<index_t>(q)] == md[t.anchors[q] * b + t.negatives[q]]);
+    }
     cf.backward(rf.loss);
     cd.backward(rd.loss);
     CHECK(testing::max_rel_diff(xf.grad().cast<double>(), xd.grad(), 1e-6) < 1e-4);

@@ -13,7 +13,7 @@
 
 #include "mssplace/autograd/context.hpp"
 #include "mssplace/contracts/metric_learning.hpp"
-#include "mssplace/core/dispatch.hpp"
+#include "mssplace/core/isa.hpp"
 #include "mssplace/core/parallel.hpp"
 #include "mssplace/loss/distance_kernel.hpp"
 
@@ -43,14 +43,13 @@ struct EuclideanDistance {
       }
     }
 #endif
-    const auto m = x.matrix();
     // Upper triangle only, mirrored: ||a - b|| and ||b - a|| are bitwise equal.
     // Rows r and b-1-r go to the same task so the triangle splits evenly.
     auto row = [&](index_t i) {
-      out[i * b + i] = (m.row(i) - m.row(i)).norm();  // 0, or NaN for a non-finite row
-      for (index_t j = i + 1; j < b; ++j) out[i * b + j] = out[j * b + i] = (m.row(i) - m.row(j)).norm();
+      out[i * b + i] = row_distance(x, i, i);  // 0, or NaN for a non-finite row
+      for (index_t j = i + 1; j < b; ++j) out[i * b + j] = out[j * b + i] = row_distance(x, i, j);
     };
-    parallel_for_isa(0, (b + 1) / 2, [&](index_t r) {
+    parallel_for(0, (b + 1) / 2, [&](index_t r) {
       row(r);
       if (b - 1 - r != r) row(b - 1 - r);
     }, 32);
@@ -79,6 +78,15 @@ struct EuclideanDistance {
   }
 
  private:
+  /// ||x_a - x_b|| for rows a and b of x: the one norm that matrix() and pairs() both call
+  /// (the Eigen path). Never inlined, so every entry is the same compiled code wherever it
+  /// is called from: a pair distance equals the matrix entry bitwise by construction.
+  template <class T>
+  [[gnu::noinline]] static T row_distance(const Tensor<T>& x, index_t a, index_t b) {
+    const auto m = x.matrix();
+    return (m.row(a) - m.row(b)).norm();
+  }
+
   /// gx_r += sum over the pairs t that touch row r of s_t (x_r - x_other), s_t = g_t / d_t
   /// (dx_i += g u, dx_j -= g u above). Gathered row by row, each row's pairs in order
   /// of t (so a row sums in the same order as a loop over t): a gradient row is built
@@ -119,8 +127,9 @@ struct EuclideanDistance {
     }
   }
 
-  /// out[t] = ||x_{i_t} - x_{j_t}||; for float 16 pairs at a time through the
-  /// matrix kernel, so d(a, b) here equals matrix(x)(a, b) bitwise.
+  /// out[t] = ||x_{i_t} - x_{j_t}||; on the avx512 path float goes 16 pairs at a time
+  /// through the matrix kernel, else row_distance: either way d(a, b) here equals
+  /// matrix(x)(a, b) bitwise.
   template <class T>
   static void forward_pairs(const Tensor<T>& x, const std::vector<index_t>& i, const std::vector<index_t>& j,
                             Tensor<T>& out) {
@@ -132,11 +141,7 @@ struct EuclideanDistance {
       }
     }
 #endif
-    // dispatched as the matrix's loop is, so both compile the norm for the same path (bitwise equal entries)
-    dispatch([&] {
-      const auto m = x.matrix();
-      for (std::size_t t = 0; t < i.size(); ++t) out[static_cast<index_t>(t)] = (m.row(i[t]) - m.row(j[t])).norm();
-    });
+    for (std::size_t t = 0; t < i.size(); ++t) out[static_cast<index_t>(t)] = row_distance(x, i[t], j[t]);
   }
 };
 
