@@ -6,7 +6,6 @@
 #include <vector>
 
 #include "mssplace/autograd/context.hpp"
-#include "mssplace/core/dispatch.hpp"
 #include "mssplace/core/parallel.hpp"
 
 namespace mssplace::ops {
@@ -33,7 +32,7 @@ Var<T> layer_norm(const Var<T>& x, const Var<T>& weight, const Var<T>& bias, dou
   const auto xm = xv.matrix(rows, D);
   auto hm = xhat.matrix();
   auto om = out.matrix(rows, D);
-  parallel_for_isa(0, rows, [&](index_t r) {
+  parallel_for(0, rows, [&](index_t r) {
     const T mu = xm.row(r).sum() / T(D);
     hm.row(r) = xm.row(r).array() - mu;
     const T var = hm.row(r).squaredNorm() / T(D);
@@ -50,7 +49,7 @@ Var<T> layer_norm(const Var<T>& x, const Var<T>& weight, const Var<T>& bias, dou
     if (auto* gx = c.grad_sink(x)) {
       const auto w = weight.value().row_vector();
       auto dm = gx->matrix(rows, D);
-      parallel_for_isa(0, rows, [&](index_t r) {
+      parallel_for(0, rows, [&](index_t r) {
         const Eigen::Matrix<T, 1, Eigen::Dynamic> h = gm.row(r).cwiseProduct(w);
         const T mh = h.sum() / T(D);
         const T mhx = h.dot(hm.row(r)) / T(D);

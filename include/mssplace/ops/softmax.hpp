@@ -30,6 +30,8 @@ Var<T> softmax(const Var<T>& x, int dim = -1) {
   using A = Eigen::Map<Eigen::Array<T, Eigen::Dynamic, 1>>;
   // Block o is [n, inner]: row k = the inner-vector (o, k, :). Rows are processed as vectors,
   // so inner = 1 (the softmax over a contiguous last dim) and inner > 1 share one code path.
+  // Dispatched (core/dispatch.hpp): compiled for the path, a plain build's forward measured 1.3-1.45x
+  // faster on [32, 256, 256] float (avx2, avx512 paths); the backward gained nothing.
   parallel_for_isa(0, outer, [&](index_t o) {
     const T* xb = xp + o * n * inner;
     T* yb = yp + o * n * inner;
@@ -58,7 +60,7 @@ Var<T> softmax(const Var<T>& x, int dim = -1) {
       const T* yp = yv.data();
       const T* gp = g.data();
       T* dp = gx->data();
-      parallel_for_isa(0, outer, [&](index_t o) {
+      parallel_for(0, outer, [&](index_t o) {
         const index_t base = o * n * inner;
         if (inner == 1) {
           const CA ya(yp + base, n), ga(gp + base, n);
