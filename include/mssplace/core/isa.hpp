@@ -76,14 +76,6 @@ constexpr Isa compiled_isa() {
 }
 
 namespace detail {
-struct IsaState {
-  std::atomic<int> active{-1};  // -1: not chosen yet
-  std::string note;             // written once, before `active` is published
-};
-inline IsaState& isa_state() {
-  static IsaState s;
-  return s;
-}
 inline Isa choose_isa(std::string& note) {
   const Isa cpu = cpu_isa();
   const char* env = std::getenv("MSSPLACE_ISA");
@@ -99,26 +91,24 @@ inline Isa choose_isa(std::string& note) {
   }
   return *want;
 }
+/// The active path: chosen once, when the state is first used (a function-local static,
+/// so thread-safe), then only set_isa changes it.
+struct IsaState {
+  std::string note;         // why MSSPLACE_ISA was not followed; declared first: written by active's initialiser
+  std::atomic<int> active;  // an Isa
+  IsaState() : active(static_cast<int>(choose_isa(note))) {}
+};
+inline IsaState& isa_state() {
+  static IsaState s;
+  return s;
+}
 }  // namespace detail
 
-/// The path the kernels run (MSSPLACE_ISA, else the CPU's best), fixed at the first call.
-inline Isa active_isa() {
-  auto& s = detail::isa_state();
-  int a = s.active.load(std::memory_order_acquire);
-  if (a < 0) {
-    static const int chosen = static_cast<int>(detail::choose_isa(s.note));  // once, thread-safe
-    int expected = -1;
-    s.active.compare_exchange_strong(expected, chosen, std::memory_order_acq_rel);
-    a = s.active.load(std::memory_order_acquire);
-  }
-  return static_cast<Isa>(a);
-}
+/// The path the kernels run: MSSPLACE_ISA, else the CPU's best, chosen at the first use; set_isa changes it.
+inline Isa active_isa() { return static_cast<Isa>(detail::isa_state().active.load(std::memory_order_acquire)); }
 
 /// Why MSSPLACE_ISA was not followed (empty when it was, or was not set).
-inline const std::string& isa_note() {
-  (void)active_isa();
-  return detail::isa_state().note;
-}
+inline const std::string& isa_note() { return detail::isa_state().note; }
 
 /// Forces a path from code; throws ValueError where the CPU cannot run it.
 /// Not for use while kernels run on other threads.
@@ -126,7 +116,6 @@ inline void set_isa(Isa isa) {
   if (static_cast<int>(isa) > static_cast<int>(cpu_isa()))
     throw ValueError(std::string("set_isa: this CPU cannot run the ") + isa_name(isa) + " path (best: " +
                      isa_name(cpu_isa()) + ")");
-  (void)active_isa();
   detail::isa_state().active.store(static_cast<int>(isa), std::memory_order_release);
 }
 
