@@ -23,7 +23,8 @@ Tensor<T> reduce_dim(const char* op, const Var<T>& x, int dim, bool mean, AxisSp
   const index_t n = ax.n, inner = ax.inner;
   const T scale = mean ? T(1) / T(n) : T(1);
   // dispatched: the inner loops vectorise at the path's width (a plain build, sum over dim 1 of
-  // [32, 256, 256] float: forward 1.2x, backward 1.4x faster on the avx512 path)
+  // [32, 256, 256] float: forward 1.2-1.5x faster on the avx2 and avx512 paths, backward 1.1-1.4x
+  // on avx512, no steady gain on avx2)
   parallel_for_isa(0, ax.outer, [&](index_t o) {
     T* dst = op_ + o * inner;
     for (index_t k = 0; k < n; ++k) {
