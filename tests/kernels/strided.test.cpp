@@ -19,6 +19,13 @@ std::vector<float> values(index_t n, std::uint64_t seed) {
   for (index_t i = 0; i < n; i += 7) v[static_cast<std::size_t>(i)] = -0.0f;
   return v;
 }
+// The block widths this CPU runs: 0 (plain loops), 8 (avx2), 16 (avx512).
+std::vector<int> widths() {
+  std::vector<int> w{0};
+  if (cpu_isa() >= Isa::avx2) w.push_back(8);
+  if (cpu_isa() >= Isa::avx512) w.push_back(16);
+  return w;
+}
 bool same_bits(float a, float b) { return std::signbit(a) == std::signbit(b) && (a == b || (a != a && b != b)); }
 
 template <int S, int K>
@@ -97,16 +104,16 @@ void check_overlap(int lanes) {
 
 TEST_SUITE("kernels") {
   TEST_CASE("strided overlap_add is bit for bit the zero fill and the two scalar passes") {
-    for (int lanes : {0, 8, 16}) {
+    for (int lanes : widths()) {
       CAPTURE(lanes);
       check_overlap<2>(lanes);
       check_overlap<4>(lanes);
     }
   }
-  // lanes 16 and 8 are the shuffle blocks of the avx512 and avx2 paths, 0 the plain loop; the
-  // blocks have no target attribute of their own, so every width runs on any CPU here.
+  // lanes 16 and 8 are the shuffle blocks of the avx512 and avx2 paths (functions with those
+  // target attributes, in every x86-64 build), 0 the plain loop; each width where the CPU runs it.
   TEST_CASE("strided gather_phases moves exactly src[S j + k] at every block width") {
-    for (int lanes : {0, 8, 16}) {
+    for (int lanes : widths()) {
       CAPTURE(lanes);
       check_gather<2, 2>(lanes);
       check_gather<2, 4>(lanes);
@@ -115,7 +122,7 @@ TEST_SUITE("kernels") {
     }
   }
   TEST_CASE("strided scatter_phases writes or adds src[k][j] + add at S j + k and nothing past the end") {
-    for (int lanes : {0, 8, 16}) {
+    for (int lanes : widths()) {
       CAPTURE(lanes);
       check_scatter<2, false>(lanes);
       check_scatter<2, true>(lanes);

@@ -4,12 +4,15 @@
 // m j .. m j + alpha - 1, so a row of tiles is m interleaved phases.
 //   gather_phases:  dst[k][j] = src[S j + k]             (k < K, j < n)
 //   scatter_phases: dst[S j + k] (=, +=) src[k][j] + add  (k < S, j < n)
+//   overlap_add:    tiles of alpha = S + 2 columns added into a row they overlap in by 2
 // A plain loop does this with one scalar load or store per element (GCC cannot
-// vectorise the stride). With GCC >= 12 or Clang the blocks go through vector
-// shuffles instead (__builtin_shufflevector): blocks of 16 lanes, then of 8 and 4
-// where the active path is avx512, of 8 and 4 where it is avx2 (GCC lowers a 16-lane
-// shuffle to scalar moves there), the plain loop on the generic path and for the tail. The shuffles only
-// move values, so every path gives the same bits.
+// vectorise the stride). On x86-64 with GCC >= 12 or Clang the blocks go through
+// vector shuffles instead (__builtin_shufflevector), in functions that carry the
+// target attribute of their width (core/isa.hpp): blocks of 16, then 8 and 4 lanes
+// where the active path is avx512, of 8 and 4 where it is avx2, the plain loop on
+// the generic path and for the tail. The shuffles only move values (and the
+// overlap-add keeps the plain loop's order of additions), so every path gives the
+// same bits.
 #include <algorithm>
 #include <cstring>
 #include <type_traits>
@@ -18,17 +21,17 @@
 #include "mssplace/core/isa.hpp"
 #include "mssplace/core/shape.hpp"
 
-#if defined(__clang__) || (defined(__GNUC__) && __GNUC__ >= 12)
-#define MSSPLACE_SHUFFLEVECTOR 1
+#if MSSPLACE_X86_DISPATCH && (defined(__clang__) || (defined(__GNUC__) && __GNUC__ >= 12))
+#define MSSPLACE_STRIDED_BLOCKS 1
 #else
-#define MSSPLACE_SHUFFLEVECTOR 0
+#define MSSPLACE_STRIDED_BLOCKS 0
 #endif
 
 namespace mssplace::kernels::strided {
 
 /// Lanes per shuffle block on the active path: 16 (avx512), 8 (avx2), 0 (plain loops).
 inline int block_lanes() {
-#if MSSPLACE_SHUFFLEVECTOR && MSSPLACE_X86_DISPATCH
+#if MSSPLACE_STRIDED_BLOCKS
   const Isa a = active_isa();
   return a >= Isa::avx512 ? 16 : a >= Isa::avx2 ? 8 : 0;
 #else
@@ -36,7 +39,7 @@ inline int block_lanes() {
 #endif
 }
 
-#if MSSPLACE_SHUFFLEVECTOR
+#if MSSPLACE_STRIDED_BLOCKS
 namespace detail {
 using f16 = float __attribute__((vector_size(64)));
 using f8 = float __attribute__((vector_size(32)));
@@ -62,48 +65,50 @@ struct Vec<4> {
 template <int W>
 using full_t = typename Vec<W>::full;
 
+// Every helper writes its vector through a reference: a vector returned or passed by
+// value would make GCC warn (-Wpsabi) in a build without AVX, although no such call exists.
 template <int W>
-[[gnu::always_inline]] inline full_t<W> load(const float* p) {
-  full_t<W> v;
+[[gnu::always_inline]] inline void load(full_t<W>& v, const float* p) {
   std::memcpy(&v, p, sizeof v);
-  return v;
 }
 template <int W>
 [[gnu::always_inline]] inline void store(float* p, const full_t<W>& v) {
   std::memcpy(p, &v, sizeof v);
 }
 
-// Phase k of 2 W (S = 2) or 4 W (S = 4) consecutive values.
+// out = phase k of 2 W (S = 2) or 4 W (S = 4) consecutive values.
 template <int W, int k, std::size_t... I>
-[[gnu::always_inline]] inline full_t<W> phase2(const full_t<W>& a, const full_t<W>& b, std::index_sequence<I...>) {
-  return __builtin_shufflevector(a, b, (2 * int(I) + k)...);
+[[gnu::always_inline]] inline void phase2(full_t<W>& out, const full_t<W>& a, const full_t<W>& b,
+                                          std::index_sequence<I...>) {
+  out = __builtin_shufflevector(a, b, (2 * int(I) + k)...);
 }
 template <int W, int k, std::size_t... I>
-[[gnu::always_inline]] inline full_t<W> phase4(const full_t<W>& a, const full_t<W>& b, const full_t<W>& c,
-                                               const full_t<W>& d, std::index_sequence<I...>) {
+[[gnu::always_inline]] inline void phase4(full_t<W>& out, const full_t<W>& a, const full_t<W>& b, const full_t<W>& c,
+                                          const full_t<W>& d, std::index_sequence<I...>) {
   using H = typename Vec<W>::half;
   const H lo = __builtin_shufflevector(a, b, (4 * int(I) + k)...);
   const H hi = __builtin_shufflevector(c, d, (4 * int(I) + k)...);
-  return __builtin_shufflevector(lo, hi, int(I)..., int(I + W / 2)...);
+  out = __builtin_shufflevector(lo, hi, int(I)..., int(I + W / 2)...);
 }
-// Output vector q of the interleaving of x0, x1 (S = 2) or x0..x3 (S = 4): lane t holds
+// out = vector q of the interleaving of x0, x1 (S = 2) or x0..x3 (S = 4): lane t holds
 // element e = W q + t, i.e. x[e % S][e / S].
 template <int W, int q, std::size_t... T>
-[[gnu::always_inline]] inline full_t<W> mix2(const full_t<W>& x0, const full_t<W>& x1, std::index_sequence<T...>) {
-  return __builtin_shufflevector(x0, x1, (int(T) % 2 * W + (W * q + int(T)) / 2)...);
+[[gnu::always_inline]] inline void mix2(full_t<W>& out, const full_t<W>& x0, const full_t<W>& x1,
+                                        std::index_sequence<T...>) {
+  out = __builtin_shufflevector(x0, x1, (int(T) % 2 * W + (W * q + int(T)) / 2)...);
 }
 template <int W, int q, std::size_t... T>
-[[gnu::always_inline]] inline full_t<W> mix4(const full_t<W>& x0, const full_t<W>& x1, const full_t<W>& x2,
-                                             const full_t<W>& x3, std::index_sequence<T...>) {
+[[gnu::always_inline]] inline void mix4(full_t<W>& out, const full_t<W>& x0, const full_t<W>& x1, const full_t<W>& x2,
+                                        const full_t<W>& x3, std::index_sequence<T...>) {
   const full_t<W> a = __builtin_shufflevector(x0, x1, ((int(T) % 4 == 1) * W + (W * q + int(T)) / 4)...);
   const full_t<W> b = __builtin_shufflevector(x2, x3, ((int(T) % 4 == 3) * W + (W * q + int(T)) / 4)...);
-  return __builtin_shufflevector(a, b, ((int(T) % 4 >= 2) * W + int(T))...);
+  out = __builtin_shufflevector(a, b, ((int(T) % 4 >= 2) * W + int(T))...);
 }
-
-// Lanes t < S from prev's last S lanes, the rest from cur shifted up by S.
+// out = lanes t < S from prev's last S lanes, the rest from cur shifted up by S.
 template <int W, int S, std::size_t... T>
-[[gnu::always_inline]] inline full_t<W> shift_in(const full_t<W>& prev, const full_t<W>& cur, std::index_sequence<T...>) {
-  return __builtin_shufflevector(prev, cur, (int(T) < S ? W - S + int(T) : W + int(T) - S)...);
+[[gnu::always_inline]] inline void shift_in(full_t<W>& out, const full_t<W>& prev, const full_t<W>& cur,
+                                            std::index_sequence<T...>) {
+  out = __builtin_shufflevector(prev, cur, (int(T) < S ? W - S + int(T) : W + int(T) - S)...);
 }
 
 /// dst[k][j0 + l] = src[S (j0 + l) + k], l < W, k < K (K <= 2 S); reads src[S j0, S (j0 + W) + (K > S ? S : 0)).
@@ -115,67 +120,129 @@ template <int S, int K, int W>
   for (int shift = 0; shift < (K > S ? 2 : 1); ++shift) {  // shift 1: phases S..K-1 = phases 0.. of src + S
     const float* p = src + S * j0 + S * shift;
     const int k0 = S * shift;
+    full_t<W> v[4], ph;
+    for (int i = 0; i < S; ++i) load<W>(v[i], p + i * W);
     if constexpr (S == 2) {
-      const full_t<W> a = load<W>(p), b = load<W>(p + W);
-      store<W>(dst[k0] + j0, phase2<W, 0>(a, b, lanes));
-      if (k0 + 1 < K) store<W>(dst[k0 + 1] + j0, phase2<W, 1>(a, b, lanes));
+      phase2<W, 0>(ph, v[0], v[1], lanes), store<W>(dst[k0] + j0, ph);
+      if (k0 + 1 < K) phase2<W, 1>(ph, v[0], v[1], lanes), store<W>(dst[k0 + 1] + j0, ph);
     } else {
-      const full_t<W> a = load<W>(p), b = load<W>(p + W), c = load<W>(p + 2 * W), d = load<W>(p + 3 * W);
-      store<W>(dst[k0] + j0, phase4<W, 0>(a, b, c, d, half));
-      if (k0 + 1 < K) store<W>(dst[k0 + 1] + j0, phase4<W, 1>(a, b, c, d, half));
-      if (k0 + 2 < K) store<W>(dst[k0 + 2] + j0, phase4<W, 2>(a, b, c, d, half));
-      if (k0 + 3 < K) store<W>(dst[k0 + 3] + j0, phase4<W, 3>(a, b, c, d, half));
+      phase4<W, 0>(ph, v[0], v[1], v[2], v[3], half), store<W>(dst[k0] + j0, ph);
+      if (k0 + 1 < K) phase4<W, 1>(ph, v[0], v[1], v[2], v[3], half), store<W>(dst[k0 + 1] + j0, ph);
+      if (k0 + 2 < K) phase4<W, 2>(ph, v[0], v[1], v[2], v[3], half), store<W>(dst[k0 + 2] + j0, ph);
+      if (k0 + 3 < K) phase4<W, 3>(ph, v[0], v[1], v[2], v[3], half), store<W>(dst[k0 + 3] + j0, ph);
     }
+  }
+}
+
+/// y[q] (q < S) = the interleaving of rows[k] + j0 (k < S) into S W consecutive values.
+template <int S, int W>
+[[gnu::always_inline]] inline void interleave(full_t<W> (&y)[S], const float* const* rows, index_t j0) {
+  constexpr auto lanes = std::make_index_sequence<W>{};
+  full_t<W> x[S];
+  for (int k = 0; k < S; ++k) load<W>(x[k], rows[k] + j0);
+  if constexpr (S == 2) {
+    mix2<W, 0>(y[0], x[0], x[1], lanes), mix2<W, 1>(y[1], x[0], x[1], lanes);
+  } else {
+    mix4<W, 0>(y[0], x[0], x[1], x[2], x[3], lanes), mix4<W, 1>(y[1], x[0], x[1], x[2], x[3], lanes);
+    mix4<W, 2>(y[2], x[0], x[1], x[2], x[3], lanes), mix4<W, 3>(y[3], x[0], x[1], x[2], x[3], lanes);
   }
 }
 
 /// dst[S (j0 + l) + k] = (Add ? dst[..] : 0) + src[k][j0 + l] + add, l < W, k < S.
 template <int S, bool Add, int W>
 [[gnu::always_inline]] inline void scatter_block(const float* const* src, index_t j0, float add, float* dst) {
-  constexpr auto lanes = std::make_index_sequence<W>{};
   full_t<W> y[S];
-  if constexpr (S == 2) {
-    const full_t<W> x0 = load<W>(src[0] + j0), x1 = load<W>(src[1] + j0);
-    y[0] = mix2<W, 0>(x0, x1, lanes), y[1] = mix2<W, 1>(x0, x1, lanes);
-  } else {
-    const full_t<W> x0 = load<W>(src[0] + j0), x1 = load<W>(src[1] + j0), x2 = load<W>(src[2] + j0),
-                    x3 = load<W>(src[3] + j0);
-    y[0] = mix4<W, 0>(x0, x1, x2, x3, lanes), y[1] = mix4<W, 1>(x0, x1, x2, x3, lanes);
-    y[2] = mix4<W, 2>(x0, x1, x2, x3, lanes), y[3] = mix4<W, 3>(x0, x1, x2, x3, lanes);
-  }
+  interleave<S, W>(y, src, j0);
   for (int q = 0; q < S; ++q) {
     float* d = dst + S * j0 + W * q;
-    if constexpr (Add)
-      store<W>(d, load<W>(d) + (y[q] + add));
-    else
+    if constexpr (Add) {
+      full_t<W> old;
+      load<W>(old, d);
+      store<W>(d, old + (y[q] + add));
+    } else {
       store<W>(d, y[q] + add);
+    }
   }
 }
+
 /// One block of overlap_add (see there): tiles [j0, j0 + W), carry = the previous block's
 /// upper contributions (lanes W - S .. W - 1 belong to this block's first S columns).
 template <int S, int A, int W>
 [[gnu::always_inline]] inline void overlap_block(const float* const* E, index_t j0, full_t<W>& carry, float* dst) {
   constexpr auto lanes = std::make_index_sequence<W>{};
-  full_t<W> lo[S], hi[S];
+  static const float zero[16] = {};  // the upper phases E[A..2S) that do not exist
+  const float* upper[S];
+  for (int k = 0; k < S; ++k) upper[k] = S + k < A ? E[S + k] + j0 : zero;
+  full_t<W> lo[S], hi[S], up;
   const full_t<W> z{};
-  if constexpr (S == 2) {
-    const full_t<W> e0 = load<W>(E[0] + j0), e1 = load<W>(E[1] + j0), e2 = load<W>(E[2] + j0), e3 = load<W>(E[3] + j0);
-    lo[0] = mix2<W, 0>(e0, e1, lanes), lo[1] = mix2<W, 1>(e0, e1, lanes);
-    hi[0] = mix2<W, 0>(e2, e3, lanes), hi[1] = mix2<W, 1>(e2, e3, lanes);
-  } else {
-    const full_t<W> e0 = load<W>(E[0] + j0), e1 = load<W>(E[1] + j0), e2 = load<W>(E[2] + j0), e3 = load<W>(E[3] + j0);
-    const full_t<W> e4 = load<W>(E[4] + j0), e5 = load<W>(E[5] + j0);
-    lo[0] = mix4<W, 0>(e0, e1, e2, e3, lanes), lo[1] = mix4<W, 1>(e0, e1, e2, e3, lanes);
-    lo[2] = mix4<W, 2>(e0, e1, e2, e3, lanes), lo[3] = mix4<W, 3>(e0, e1, e2, e3, lanes);
-    hi[0] = mix4<W, 0>(e4, e5, z, z, lanes), hi[1] = mix4<W, 1>(e4, e5, z, z, lanes);
-    hi[2] = mix4<W, 2>(e4, e5, z, z, lanes), hi[3] = mix4<W, 3>(e4, e5, z, z, lanes);
-  }
+  interleave<S, W>(lo, E, j0);
+  interleave<S, W>(hi, upper, 0);
   for (int q = 0; q < S; ++q) {  // hi moved S columns on: lanes t < S from the vector before
-    const full_t<W> prev = q == 0 ? carry : hi[q - 1];
-    const full_t<W> up = shift_in<W, S>(prev, hi[q], lanes);
+    shift_in<W, S>(up, q == 0 ? carry : hi[q - 1], hi[q], lanes);
     store<W>(dst + S * j0 + W * q, (z + lo[q]) + up);  // (0 + lo) + hi: the plain loop's order
   }
   carry = hi[S - 1];
+}
+
+// The block loops. Each carries the target attribute of its width: GCC lowers generic
+// vectors for the function they are compiled in, and a caller that reaches them only
+// through core/dispatch.hpp's flattened wrappers is compiled for the build's flags
+// (SSE2 without -march), where a shuffle becomes scalar moves. Each returns the first
+// tile it did not do.
+template <int S, int K, int W>
+[[gnu::always_inline]] inline index_t gather_loop(const float* src, index_t src_len, index_t n, float* const* dst,
+                                                  index_t room, index_t j) {
+  constexpr index_t extra = K > S ? S : 0;
+  for (; j < n && j + W <= room && S * (j + W) + extra <= src_len; j += W) gather_block<S, K, W>(src, j, dst);
+  return j;
+}
+template <int S, int K>
+MSSPLACE_TARGET_AVX512 index_t gather_avx512(const float* src, index_t src_len, index_t n, float* const* dst, index_t room) {
+  index_t j = gather_loop<S, K, 16>(src, src_len, n, dst, room, 0);
+  j = gather_loop<S, K, 8>(src, src_len, n, dst, room, j);
+  return gather_loop<S, K, 4>(src, src_len, n, dst, room, j);
+}
+template <int S, int K>
+MSSPLACE_TARGET_AVX2 index_t gather_avx2(const float* src, index_t src_len, index_t n, float* const* dst, index_t room) {
+  return gather_loop<S, K, 4>(src, src_len, n, dst, room, gather_loop<S, K, 8>(src, src_len, n, dst, room, 0));
+}
+
+template <int S, bool Add, int W>
+[[gnu::always_inline]] inline index_t scatter_loop(const float* const* src, index_t n, float add, float* dst,
+                                                   index_t dst_len, index_t j) {
+  for (; j + W <= n && S * (j + W) <= dst_len; j += W) scatter_block<S, Add, W>(src, j, add, dst);
+  return j;
+}
+template <int S, bool Add>
+MSSPLACE_TARGET_AVX512 index_t scatter_avx512(const float* const* src, index_t n, float add, float* dst, index_t dst_len) {
+  index_t j = scatter_loop<S, Add, 16>(src, n, add, dst, dst_len, 0);
+  j = scatter_loop<S, Add, 8>(src, n, add, dst, dst_len, j);
+  return scatter_loop<S, Add, 4>(src, n, add, dst, dst_len, j);
+}
+template <int S, bool Add>
+MSSPLACE_TARGET_AVX2 index_t scatter_avx2(const float* const* src, index_t n, float add, float* dst, index_t dst_len) {
+  return scatter_loop<S, Add, 4>(src, n, add, dst, dst_len, scatter_loop<S, Add, 8>(src, n, add, dst, dst_len, 0));
+}
+
+/// Blocks of overlap_add while W tiles remain (none when n < W); then dst[S j, len) is
+/// zeroed and the last block's carry added in (0 + hi, ahead of tile j's own terms).
+template <int S, int A, int W>
+[[gnu::always_inline]] inline index_t overlap_loop(const float* const* src, index_t n, float* dst, index_t len) {
+  if (n < W) return 0;
+  full_t<W> carry{};
+  index_t j = 0;
+  for (; j + W <= n; j += W) overlap_block<S, A, W>(src, j, carry, dst);
+  std::fill(dst + S * j, dst + len, 0.0f);
+  for (int t = 0; t < S; ++t) dst[S * j + t] += carry[W - S + t];
+  return j;
+}
+template <int S, int A>
+MSSPLACE_TARGET_AVX512 index_t overlap_avx512(const float* const* src, index_t n, float* dst, index_t len) {
+  return overlap_loop<S, A, 16>(src, n, dst, len);
+}
+template <int S, int A>
+MSSPLACE_TARGET_AVX2 index_t overlap_avx2(const float* const* src, index_t n, float* dst, index_t len) {
+  return overlap_loop<S, A, 8>(src, n, dst, len);
 }
 }  // namespace detail
 #endif
@@ -183,25 +250,17 @@ template <int S, int A, int W>
 /// dst[0, len) = the overlap-add of tiles j < n: tile j adds src[b][j] at S j + b for b < A
 /// (A = S + 2: each tile's last 2 columns are the next tile's first 2), in the order of
 ///   fill(dst, 0); for b < A: for j < n: dst[S j + b] += src[b][j]
-/// (len >= S n + 2; src[b] readable up to n rounded up to 16).
+/// (len >= S n + 2).
 template <int S, int A, class T>
 void overlap_add(const T* const* src, index_t n, T* dst, index_t len, int lanes = block_lanes()) {
   static_assert(A == S + 2 && (S == 2 || S == 4), "overlap_add: stride 2 or 4, 2 columns shared");
   index_t j = 0;
-#if MSSPLACE_SHUFFLEVECTOR
+#if MSSPLACE_STRIDED_BLOCKS
   if constexpr (std::is_same_v<T, float>) {
-    const int W = lanes >= 16 ? 16 : lanes >= 8 ? 8 : 0;
-    if (W == 16 && n >= 16) {
-      detail::full_t<16> carry{};
-      for (; j + 16 <= n; j += 16) detail::overlap_block<S, A, 16>(src, j, carry, dst);
-      std::fill(dst + S * j, dst + len, T(0));
-      for (int t = 0; t < S; ++t) dst[S * j + t] += carry[16 - S + t];  // 0 + hi, ahead of tile j's lo
-    } else if (W == 8 && n >= 8) {
-      detail::full_t<8> carry{};
-      for (; j + 8 <= n; j += 8) detail::overlap_block<S, A, 8>(src, j, carry, dst);
-      std::fill(dst + S * j, dst + len, T(0));
-      for (int t = 0; t < S; ++t) dst[S * j + t] += carry[8 - S + t];
-    }
+    if (lanes >= 16)
+      j = detail::overlap_avx512<S, A>(src, n, dst, len);
+    else if (lanes >= 8)
+      j = detail::overlap_avx2<S, A>(src, n, dst, len);
   }
 #endif
   if (j == 0) std::fill(dst, dst + len, T(0));
@@ -217,16 +276,12 @@ void overlap_add(const T* const* src, index_t n, T* dst, index_t len, int lanes 
 template <int S, int K, class T>
 void gather_phases(const T* src, index_t src_len, index_t n, T* const* dst, index_t room, int lanes = block_lanes()) {
   index_t j = 0;
-#if MSSPLACE_SHUFFLEVECTOR
+#if MSSPLACE_STRIDED_BLOCKS
   if constexpr (std::is_same_v<T, float>) {
-    constexpr index_t extra = K > S ? S : 0;
-    auto fits = [&](index_t W) { return j < n && j + W <= room && S * (j + W) + extra <= src_len; };
     if (lanes >= 16)
-      for (; fits(16); j += 16) detail::gather_block<S, K, 16>(src, j, dst);
-    if (lanes >= 8) {
-      for (; fits(8); j += 8) detail::gather_block<S, K, 8>(src, j, dst);
-      for (; fits(4); j += 4) detail::gather_block<S, K, 4>(src, j, dst);
-    }
+      j = detail::gather_avx512<S, K>(src, src_len, n, dst, room);
+    else if (lanes >= 8)
+      j = detail::gather_avx2<S, K>(src, src_len, n, dst, room);
   }
 #endif
   for (int k = 0; k < K; ++k) {
@@ -240,15 +295,12 @@ void gather_phases(const T* src, index_t src_len, index_t n, T* const* dst, inde
 template <int S, bool Add, class T>
 void scatter_phases(const T* const* src, index_t n, T add, T* dst, index_t dst_len, int lanes = block_lanes()) {
   index_t j = 0;
-#if MSSPLACE_SHUFFLEVECTOR
+#if MSSPLACE_STRIDED_BLOCKS
   if constexpr (std::is_same_v<T, float>) {
-    auto fits = [&](index_t W) { return j + W <= n && S * (j + W) <= dst_len; };
     if (lanes >= 16)
-      for (; fits(16); j += 16) detail::scatter_block<S, Add, 16>(src, j, add, dst);
-    if (lanes >= 8) {
-      for (; fits(8); j += 8) detail::scatter_block<S, Add, 8>(src, j, add, dst);
-      for (; fits(4); j += 4) detail::scatter_block<S, Add, 4>(src, j, add, dst);
-    }
+      j = detail::scatter_avx512<S, Add>(src, n, add, dst, dst_len);
+    else if (lanes >= 8)
+      j = detail::scatter_avx2<S, Add>(src, n, add, dst, dst_len);
   }
 #endif
   for (int k = 0; k < S; ++k) {
