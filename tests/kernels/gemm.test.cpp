@@ -160,10 +160,10 @@ TEST_SUITE("kernels") {
         CAPTURE(c.K);
         std::vector<float> want = o.C, got = o.C, want2 = o.C, got2 = o.C;
         {
-          const kernels::PackedA pa = kernels::pack_a(c.ta, c.M, c.K, o.A.data(), o.lda);
+          const kernels::PackedA pa = kernels::pack_a<float>(c.ta, c.M, c.K, o.A.data(), o.lda);
           CHECK(pa.kernel == (kernels::single_thread_sgemm()));
-          kernels::gemm_packed(pa, c.tb, c.N, 0.75f, o.B.data(), o.ldb, 0.5f, got.data(), o.ldc);
-          kernels::gemm_packed(pa, c.tb, c.N, 0.75f, o2.B.data(), o2.ldb, 0.0f, got2.data(), o.ldc);
+          kernels::gemm_packed<float>(pa, c.tb, c.N, 0.75f, o.B.data(), o.ldb, 0.5f, got.data(), o.ldc);
+          kernels::gemm_packed<float>(pa, c.tb, c.N, 0.75f, o2.B.data(), o2.ldb, 0.0f, got2.data(), o.ldc);
           kernels::gemm<float>(c.ta, c.tb, c.M, c.N, c.K, 0.75f, o.A.data(), o.lda, o.B.data(), o.ldb, 0.5f,
                                want.data(), o.ldc);
           kernels::gemm<float>(c.ta, c.tb, c.M, c.N, c.K, 0.75f, o.A.data(), o.lda, o2.B.data(), o2.ldb, 0.0f,

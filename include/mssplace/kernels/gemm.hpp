@@ -142,7 +142,10 @@ struct PackedA {
   Tensor<float> panels;  ///< pack_a_whole's layout for `kernel` (empty for library)
 };
 
-inline PackedA pack_a(bool ta, index_t M, index_t K, const float* A, index_t lda) {
+/// (Templates, so that a translation unit that never packs instantiates nothing here.)
+template <class T>
+  requires std::is_same_v<T, float>
+PackedA pack_a(bool ta, index_t M, index_t K, const T* A, index_t lda) {
   PackedA p{GemmKernel::library, ta, M, K, lda, A, {}};
 #if MSSPLACE_X86_DISPATCH
   if (M > 0 && K > 0 && (in_parallel() || num_threads() == 1)) {
@@ -160,8 +163,9 @@ inline PackedA pack_a(bool ta, index_t M, index_t K, const float* A, index_t lda
 }
 
 /// C[M, N] = alpha op(A) op(B) + beta C with op(A) from pack_a.
-inline void gemm_packed(const PackedA& a, bool tb, index_t N, float alpha, const float* B, index_t ldb, float beta, float* C,
-                        index_t ldc) {
+template <class T>
+  requires std::is_same_v<T, float>
+void gemm_packed(const PackedA& a, bool tb, index_t N, T alpha, const T* B, index_t ldb, T beta, T* C, index_t ldc) {
 #if MSSPLACE_X86_DISPATCH
   if (a.kernel == GemmKernel::avx512)
     return blocked_sgemm<avx512::Kernel>(a.ta, tb, a.M, N, a.K, alpha, a.A, a.lda, B, ldb, beta, C, ldc, a.panels.data());

@@ -404,14 +404,14 @@ struct WeightOperands {
       if (!several_blocks) return;  // one tile block: each U[xi] is packed once by gemm anyway
       packed.reserve(static_cast<std::size_t>(g.a2()));
       for (index_t xi = 0; xi < g.a2(); ++xi)
-        packed.push_back(pack_a(ta, ta ? C : O, ta ? O : C, U + xi * O * C, C));
+        packed.push_back(pack_a<float>(ta, ta ? C : O, ta ? O : C, U + xi * O * C, C));
     }
   }
   /// out[xi] (rows x T1) = op(U[xi]) in[xi] (T1 columns, row stride ld).
   void multiply(index_t xi, index_t T1, const T* in, index_t ld, T* out) const {
     if constexpr (std::is_same_v<T, float>) {
       if (!packed.empty())
-        return gemm_packed(packed[static_cast<std::size_t>(xi)], false, T1, 1.0f, in, ld, 0.0f, out, ld);
+        return gemm_packed<float>(packed[static_cast<std::size_t>(xi)], false, T1, 1.0f, in, ld, 0.0f, out, ld);
     }
     gemm<T>(ta, false, ta ? C : O, T1, ta ? O : C, T(1), U + xi * O * C, C, in, ld, T(0), out, ld);
   }
