@@ -14,6 +14,7 @@
 // ops/conv2d_fused.hpp).
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <type_traits>
 #include <vector>
 
@@ -95,12 +96,17 @@ void bn_apply(const BnGeom& g, F&& f) {
   parallel_for_isa(0, g.N * g.C, [&](index_t nc) { f(nc % g.C, nc * g.S, g.S); });
 }
 
-/// A per-thread buffer of at least n values (the gated gradient of one run).
+/// A per-thread buffer of at least n values (the gated gradient of one run), 64-byte
+/// aligned like the pool's tensors: Eigen's sums over a Map peel an unaligned head, so a
+/// buffer at an address that varies from run to run would change the order of the
+/// additions, and a resumed run would no longer repeat an uninterrupted one bit for bit.
 template <class T>
 T* bn_scratch(index_t n) {
+  constexpr std::size_t pad = 64 / sizeof(T);
   thread_local std::vector<T> s;
-  if (s.size() < static_cast<std::size_t>(n)) s.resize(static_cast<std::size_t>(n));
-  return s.data();
+  if (s.size() < static_cast<std::size_t>(n) + pad) s.resize(static_cast<std::size_t>(n) + pad);
+  const auto p = reinterpret_cast<std::uintptr_t>(s.data());
+  return reinterpret_cast<T*>((p + 63) & ~std::uintptr_t{63});
 }
 
 /// out = g where y > 0, else 0 (ReLU's backward from its output). Both loads unconditional,
