@@ -1,5 +1,8 @@
 #include <doctest/doctest.h>
 
+#include <algorithm>
+#include <utility>
+
 #include <mssplace/compose/sequential.hpp>
 #include <mssplace/layers.hpp>
 
@@ -64,5 +67,45 @@ TEST_SUITE("compose") {
     Sequential<Inner, Linear<2, 1>> with_opts(rng, Inner::Options{{.bias = false}, {}, {.bias = false}}, {});
     CHECK(testing::state_dict_keys(with_opts) == std::vector<std::string>{"0.0.weight", "0.out.weight", "1.weight",
                                                                           "1.bias"});
+  }
+  TEST_CASE("BatchNorm then ReLU runs as one op with a tape and as written without one") {
+    using Net = Sequential<Conv2d<2, 3>, BatchNorm2d<3>, ReLU<>, Conv2d<3, 2>, BatchNorm2d<2>>;
+    Rng rng(4);
+    Net net(rng, {.kernel = 3, .padding = 1}, {}, {}, {.kernel = 1}, {});
+    const auto keys = testing::state_dict_keys(net);  // the pair keeps its indices
+    CHECK(std::find(keys.begin(), keys.end(), "1.running_mean") != keys.end());
+    CHECK(std::find(keys.begin(), keys.end(), "3.weight") != keys.end());
+    const Tensor<float> x = testing::random_tensor_f({2, 2, 5, 5}, 7);
+    const Tensor<float> r = testing::random_tensor_f({2, 2, 5, 5}, 8);
+    // Each chain once in train mode, weights' gradients from sum(y * r).
+    auto step = [&](bool by_hand, std::size_t& nodes) {
+      zero_grad(net);
+      Context<float> ctx(Mode::train);
+      const Var<float> in = ctx.input(x, true);
+      const std::size_t before = ctx.size();
+      const Var<float> y = by_hand ? net.get<4>().forward(ctx, net.get<3>().forward(ctx, ops::relu(net.get<1>().forward(
+                                         ctx, net.get<0>().forward(ctx, in)))))
+                                   : net.forward(ctx, in);
+      nodes = ctx.size() - before;
+      ctx.backward(ops::sum_all(ops::mul(y, ctx.input(r))));
+      return std::pair{y.value().to_vector(), net.get<0>().weight.grad.to_vector()};
+    };
+    std::size_t fused_nodes = 0, plain_nodes = 0;
+    const auto [yf, gf] = step(false, fused_nodes);
+    const auto [yp, gp] = step(true, plain_nodes);
+    CHECK(plain_nodes == fused_nodes + 1);  // batch_norm_relu instead of batch_norm + relu
+    REQUIRE(yf.size() == yp.size());
+    for (std::size_t i = 0; i < yf.size(); ++i) CHECK(yf[i] == doctest::Approx(yp[i]).epsilon(1e-5));
+    for (std::size_t i = 0; i < gf.size(); ++i) CHECK(gf[i] == doctest::Approx(gp[i]).epsilon(1e-4));
+    // Eval without gradients: exactly the layers as written.
+    Context<float> ev(Mode::eval);
+    ev.set_grad_enabled(false);
+    const Var<float> xe = ev.input(x);
+    const auto ye = net.forward(ev, xe).value().to_vector();
+    const auto yh = net.get<4>().forward(ev, net.get<3>().forward(ev, ops::relu(net.get<1>().forward(
+                                                ev, net.get<0>().forward(ev, xe)))))
+                        .value()
+                        .to_vector();
+    CHECK(ye == yh);
   }
 }

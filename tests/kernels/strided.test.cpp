@@ -33,21 +33,21 @@ void check_gather(int lanes) {
   for (index_t n : {1, 7, 8, 15, 16, 17, 31, 33, 40}) {
     for (index_t slack : {0, 1, 2, 5, 70}) {  // how far src may be read past the last tile's K values
       for (index_t room : {n, n + 15}) {      // how far dst may be written past n
-      const index_t len = S * (n - 1) + K + slack;
-      const auto src = values(len, 3 + n);
-      std::vector<std::vector<float>> d(K, std::vector<float>(static_cast<std::size_t>(room), 99.0f));
-      float* dst[K];
-      for (int k = 0; k < K; ++k) dst[k] = d[static_cast<std::size_t>(k)].data();
-      gather_phases<S, K>(src.data(), len, n, dst, room, lanes);
-      for (int k = 0; k < K; ++k)
-        for (index_t j = 0; j < n; ++j) {
-          CAPTURE(n);
-          CAPTURE(slack);
-          CAPTURE(room);
-          CAPTURE(k);
-          CAPTURE(j);
-          REQUIRE(same_bits(dst[k][j], src[static_cast<std::size_t>(S * j + k)]));
-        }
+        const index_t len = S * (n - 1) + K + slack;
+        const auto src = values(len, 3 + n);
+        std::vector<std::vector<float>> d(K, std::vector<float>(static_cast<std::size_t>(room), 99.0f));
+        float* dst[K];
+        for (int k = 0; k < K; ++k) dst[k] = d[static_cast<std::size_t>(k)].data();
+        gather_phases<S, K>(src.data(), len, n, dst, room, lanes);
+        for (int k = 0; k < K; ++k)
+          for (index_t j = 0; j < n; ++j) {
+            CAPTURE(n);
+            CAPTURE(slack);
+            CAPTURE(room);
+            CAPTURE(k);
+            CAPTURE(j);
+            REQUIRE(same_bits(dst[k][j], src[static_cast<std::size_t>(S * j + k)]));
+          }
       }
     }
   }

@@ -7,14 +7,21 @@
 //   Sequential<Conv2d<3, 64>, ReLU<>, Conv2d<32, 64>>  ->  check_link<1, 64, 32>
 // Parameter names follow nn.Sequential: "0.weight", "1.running_mean", ... or
 // the given name for Named<"conv1", L> children ("conv1.weight").
+// One fusion rule: a layer with forward_relu (BatchNorm2d, BatchNorm1d) followed by ReLU<>
+// runs as one op when the context keeps a tape (ops::batch_norm_relu: one pass over memory,
+// no intermediate kept); without a tape the two run as written, so inference is unchanged
+// bit for bit. The pair keeps both indices ("1.running_mean"; the ReLU has no parameters).
 #include <array>
+#include <concepts>
 #include <cstddef>
 #include <tuple>
+#include <type_traits>
 #include <utility>
 
 #include "mssplace/compose/checks.hpp"
 #include "mssplace/compose/named.hpp"
 #include "mssplace/contracts/layer.hpp"
+#include "mssplace/layers/activation.hpp"
 
 namespace mssplace {
 
@@ -113,6 +120,56 @@ Carry<C, typename L::output_type> operator>>(Carry<C, X>&& c, L& layer) {
   return next;
 }
 
+/// A layer that can run itself and a following ReLU as one op.
+template <class L>
+concept ReluFusable = requires(L& l, Context<scalar_of_t<L>>& c, const typename L::input_type& x) {
+  { l.forward_relu(c, x) } -> std::same_as<typename L::output_type>;
+};
+template <class L>
+inline constexpr bool is_relu = false;
+template <class T>
+inline constexpr bool is_relu<ReLU<T>> = true;
+
+/// The fold after a ReluFusable layer: the layer and its input, not run yet, so that the
+/// next step can run both it and a ReLU at once.
+template <class C, class X, class L>
+struct Pending {
+  C& ctx;
+  X input;
+  L& layer;
+  /// Runs the layer alone (not followed by a ReLU, or no tape).
+  Carry<C, typename L::output_type> run() && {
+    Carry<C, typename L::output_type> next{ctx, layer.forward(ctx, input)};
+    { X done = std::move(input); }
+    return next;
+  }
+};
+template <class C, class X, class L>
+  requires ReluFusable<L>
+Pending<C, X, L> operator>>(Carry<C, X>&& c, L& layer) {
+  return {c.ctx, std::move(c.value), layer};
+}
+template <class C, class X, class L, class N>
+auto operator>>(Pending<C, X, L>&& p, N& next) {
+  if constexpr (is_relu<N>) {
+    if (p.ctx.training() || p.ctx.grad_enabled()) {
+      Carry<C, typename N::output_type> fused{p.ctx, p.layer.forward_relu(p.ctx, p.input)};
+      { X done = std::move(p.input); }
+      return fused;
+    }
+  }
+  return std::move(p).run() >> next;
+}
+/// The chain's result: the last value, or the last layer run if it is still pending.
+template <class C, class X>
+X finish(Carry<C, X>&& c) {
+  return std::move(c.value);
+}
+template <class C, class X, class L>
+typename L::output_type finish(Pending<C, X, L>&& p) {
+  return std::move(p).run().value;
+}
+
 template <class... Ls>
 using first_t = std::tuple_element_t<0, std::tuple<Ls...>>;
 template <class... Ls>
@@ -171,7 +228,7 @@ struct Sequential
       : layers{make_layer<Ls>(rng, std::get<Is>(opts))...} {}
   template <std::size_t... Is>
   output_type forward_impl(Context<scalar_type>& ctx, const input_type& x, std::index_sequence<Is...>) {
-    return (detail::Carry<Context<scalar_type>, input_type>{ctx, x} >> ... >> std::get<Is>(layers)).value;
+    return detail::finish((detail::Carry<Context<scalar_type>, input_type>{ctx, x} >> ... >> std::get<Is>(layers)));
   }
   template <class V, std::size_t... Is>
   void visit_impl(V& v, std::index_sequence<Is...>) {

@@ -31,6 +31,7 @@
 
 #include "mssplace/core/dispatch.hpp"
 #include "mssplace/core/parallel.hpp"
+#include "mssplace/core/scratch.hpp"
 #include "mssplace/core/tensor.hpp"
 #include "mssplace/kernels/gemm.hpp"
 #include "mssplace/kernels/strided.hpp"
@@ -65,13 +66,6 @@ struct Geom {
   index_t rows() const { return N * ty(); }  // flattened tile rows
 };
 
-template <class T>
-std::vector<T>& scratch(std::size_t n) {  // per-thread row buffers
-  thread_local std::vector<T> s;
-  if (s.size() < n) s.resize(n);
-  return s;
-}
-
 /// row[q] = src[q - pad] for q in [0, n) (0 outside [0, W)): one padded image row.
 template <class T>
 void padded_row(const T* src, index_t W, index_t pad, index_t n, T* row) {
@@ -85,13 +79,14 @@ void padded_row(const T* src, index_t W, index_t pad, index_t n, T* row) {
 constexpr index_t kLanes = 16;
 inline index_t round_lanes(index_t n) { return (n + kLanes - 1) / kLanes * kLanes; }
 
-/// out[r][j] = sum_k Mat[r][k] in[k][S j] for j in [0, n) (Tr: Mat transposed). Mat is a
+/// out[r][j] = sum_k Mat[r][k] in[k][j] for j in [0, n) (Tr: Mat transposed). Mat is a
 /// constant, so after unrolling the zero terms vanish and +-1 costs no multiply. Lanes go
 /// 16 at a time through local arrays: loads first, then stores, so outputs may alias nothing.
-/// Unless Exact, the last block runs full width: it reads in[k] up to S (round_lanes(n) - 1)
-/// and writes out[r] up to round_lanes(n) - 1, so callers leave that much room (the extra
-/// lanes hold garbage that is overwritten later or never read); no slow tail path.
-template <auto& Mat, bool Tr, int S, bool Exact = false, class T>
+/// Unless Exact, the last block runs full width: it reads in[k] and writes out[r] up to
+/// round_lanes(n) - 1, so callers leave that much room (the extra lanes hold garbage that
+/// is overwritten later or never read); no slow tail path. Strided inputs are gathered
+/// into unit-stride phases first (kernels/strided.hpp).
+template <auto& Mat, bool Tr, bool Exact = false, class T>
 void lanes(const T* const* in, index_t n, T* const* out) {
   using M = std::remove_cvref_t<decltype(Mat)>;
   constexpr int R = Tr ? int(std::extent_v<M, 1>) : int(std::extent_v<M, 0>);
@@ -102,10 +97,10 @@ void lanes(const T* const* in, index_t n, T* const* out) {
     if constexpr (decltype(full)::value) {
 #pragma GCC unroll 8
       for (int k = 0; k < K; ++k)
-        for (index_t l = 0; l < L; ++l) x[k][l] = in[k][S * (j + l)];
+        for (index_t l = 0; l < L; ++l) x[k][l] = in[k][j + l];
     } else {
       for (int k = 0; k < K; ++k)
-        for (index_t l = 0; l < L; ++l) x[k][l] = l < cnt ? in[k][S * (j + l)] : T(0);
+        for (index_t l = 0; l < L; ++l) x[k][l] = l < cnt ? in[k][j + l] : T(0);
     }
 #pragma GCC unroll 8
     for (int r = 0; r < R; ++r) {
@@ -136,7 +131,7 @@ void weight_transform(const T* w, index_t O, index_t C, T* U) {
   constexpr int a = m + 2;
   const index_t OC = O * C;
   parallel_for_isa(0, O, [&](index_t o) {  // per output channel: the C filters of row o, lanes over c
-    T* buf = scratch<T>(static_cast<std::size_t>((9 + 3 * a) * C)).data();
+    T* buf = thread_scratch<T>(static_cast<std::size_t>((9 + 3 * a) * C));
     T* gt[9];      // gt[i*3+b][c] = w[o][c][i][b]
     T* r[3 * a];   // r[i*3+b] = (G g)[i][b]
     for (int q = 0; q < 9; ++q) gt[q] = buf + q * C;
@@ -148,13 +143,13 @@ void weight_transform(const T* w, index_t O, index_t C, T* U) {
       const T* in[3] = {gt[b], gt[3 + b], gt[6 + b]};
       T* out[a];
       for (int i = 0; i < a; ++i) out[i] = r[3 * i + b];
-      lanes<Tiles<m>::G, false, 1, true>(in, C, out);
+      lanes<Tiles<m>::G, false, true>(in, C, out);
     }
     for (int i = 0; i < a; ++i) {  // G over the columns
       const T* in[3] = {r[3 * i], r[3 * i + 1], r[3 * i + 2]};
       T* out[a];
       for (int j = 0; j < a; ++j) out[j] = U + (a * i + j) * OC + o * C;  // other threads write o +- 1
-      lanes<Tiles<m>::G, false, 1, true>(in, C, out);
+      lanes<Tiles<m>::G, false, true>(in, C, out);
     }
   });
 }
@@ -167,7 +162,7 @@ void weight_transform_adjoint(const T* dU, index_t O, index_t C, T* dw) {
   const index_t OC = O * C;
   parallel_for_isa(0, (OC + B - 1) / B, [&](index_t blk) {
     const index_t p0 = blk * B, n = std::min(B, OC - p0);
-    T* buf = scratch<T>(static_cast<std::size_t>((3 * a + 9) * B)).data();
+    T* buf = thread_scratch<T>(static_cast<std::size_t>((3 * a + 9) * B));
     T *q[a][3], *t[9];  // q[i][b] = (dU G)[i][b]; t[r*3+b] = (G^T dU G)[r][b]
     for (int i = 0; i < a; ++i)
       for (int b = 0; b < 3; ++b) q[i][b] = buf + (3 * i + b) * B;
@@ -175,13 +170,13 @@ void weight_transform_adjoint(const T* dU, index_t O, index_t C, T* dw) {
     for (int i = 0; i < a; ++i) {  // G^T over columns j, per row i
       const T* in[a];
       for (int j = 0; j < a; ++j) in[j] = dU + (a * i + j) * OC + p0;
-      lanes<Tiles<m>::G, true, 1, true>(in, n, q[i]);
+      lanes<Tiles<m>::G, true, true>(in, n, q[i]);
     }
     for (int b = 0; b < 3; ++b) {  // G^T over rows i
       const T* in[a];
       T* out[3] = {t[b], t[3 + b], t[6 + b]};
       for (int i = 0; i < a; ++i) in[i] = q[i][b];
-      lanes<Tiles<m>::G, true, 1, true>(in, n, out);
+      lanes<Tiles<m>::G, true, true>(in, n, out);
     }
     for (index_t l = 0; l < n; ++l)
       for (int k = 0; k < 9; ++k) dw[(p0 + l) * 9 + k] += t[k][l];
@@ -198,7 +193,7 @@ void input_transform(const T* x, const Geom& g, index_t r0, index_t r1, index_t 
   const index_t tr = round_lanes(tx);
   const int vl = strided::block_lanes();
   parallel_for_isa(c0, c1, [&](index_t c) {
-    T* buf = scratch<T>(static_cast<std::size_t>(2 * a * Pw + a * tr)).data();
+    T* buf = thread_scratch<T>(static_cast<std::size_t>(2 * a * Pw + a * tr));
     T *d[a], *R[a], *P[a];  // d[k]: padded patch row k; R[i]: B^T over rows, every column; P: R[i]'s phases
     for (int k = 0; k < a; ++k) d[k] = buf + k * Pw, R[k] = buf + (a + k) * Pw, P[k] = buf + 2 * a * Pw + k * tr;
     for (index_t r = r0; r < r1; ++r) {
@@ -211,18 +206,13 @@ void input_transform(const T* x, const Geom& g, index_t r0, index_t r1, index_t 
         else
           padded_row(xc + iy * g.W, g.W, g.pad, Wp, d[k]);
       }
-      lanes<Tiles<m>::BT, false, 1>(d, Pw, R);
+      lanes<Tiles<m>::BT, false>(d, Pw, R);
       T* vt = V + c * Tb + (r - r0) * tx;
       for (int i = 0; i < a; ++i) {  // B over columns: tile j reads columns m j .. m j + a - 1
         T* out[a];
-        const T* in[a];
-        for (int k = 0; k < a; ++k) out[k] = vt + (a * i + k) * CT, in[k] = R[i] + k;
-        if (vl) {  // the phases P[k][j] = R[i][m j + k] by shuffles, then unit-stride lanes
-          strided::gather_phases<m, a>(R[i], Pw, tx, P, tr, vl);
-          lanes<Tiles<m>::BT, false, 1>(P, tx, out);
-        } else {
-          lanes<Tiles<m>::BT, false, m>(in, tx, out);
-        }
+        for (int k = 0; k < a; ++k) out[k] = vt + (a * i + k) * CT;
+        strided::gather_phases<m, a>(R[i], Pw, tx, P, tr, vl);  // the phases P[k][j] = R[i][m j + k]
+        lanes<Tiles<m>::BT, false>(P, tx, out);
       }
     }
   });
@@ -236,7 +226,7 @@ void input_transform_adjoint(const T* dV, const Geom& g, index_t r0, index_t r1,
   const index_t tx = g.tx(), ty = g.ty(), Wp = m * tx + 2, HW = g.H * g.W, CT = g.C * Tb, tr = round_lanes(tx);
   const int vl = strided::block_lanes();
   parallel_for_isa(c0, c1, [&](index_t c) {
-    T* buf = scratch<T>(static_cast<std::size_t>((a * a + a) * tr + Wp)).data();
+    T* buf = thread_scratch<T>(static_cast<std::size_t>((a * a + a) * tr + Wp));
     T *Rr[a][a], *E[a], *Rw = buf + (a * a + a) * tr;  // Rr[p][k]: rows combined, per column index k
     for (int p = 0; p < a; ++p) {
       E[p] = buf + (a * a + p) * tr;
@@ -249,14 +239,14 @@ void input_transform_adjoint(const T* dV, const Geom& g, index_t r0, index_t r1,
         const T* in[a];
         T* out[a];
         for (int i = 0; i < a; ++i) in[i] = dt + (a * i + k) * CT, out[i] = Rr[i][k];
-        lanes<Tiles<m>::BT, true, 1>(in, tx, out);
+        lanes<Tiles<m>::BT, true>(in, tx, out);
       }
       T* xc = dx + n * g.C * HW + c * HW;
       const index_t q0 = std::clamp<index_t>(g.pad, 0, Wp), q1 = std::clamp<index_t>(g.W + g.pad, q0, Wp);
       for (int p = 0; p < a; ++p) {  // patch row p: adjoint over columns, then scatter-add
         const index_t iy = y0 + p;
         if (iy < 0 || iy >= g.H) continue;
-        lanes<Tiles<m>::BT, true, 1>(Rr[p], tx, E);
+        lanes<Tiles<m>::BT, true>(Rr[p], tx, E);
         strided::overlap_add<m, a>(E, tx, Rw, Wp, vl);  // the padded row; tile j adds E[b][j] at column m j + b
         T* __restrict xr = xc + iy * g.W - g.pad;
         for (index_t q = q0; q < q1; ++q) xr[q] += Rw[q];
@@ -273,7 +263,7 @@ void output_transform(const T* M, const Geom& g, index_t r0, index_t r1, index_t
   const index_t tx = g.tx(), ty = g.ty(), P = g.Ho * g.Wo, OT = g.O * Tb, tr = round_lanes(tx);
   const int vl = strided::block_lanes();
   parallel_for_isa(o0, o1, [&](index_t o) {
-    T* buf = scratch<T>(static_cast<std::size_t>((m * a + m) * tr)).data();
+    T* buf = thread_scratch<T>(static_cast<std::size_t>((m * a + m) * tr));
     T *S[m][a], *Y[m];  // S[i][k]: A^T over rows; Y[l]: output column l of each tile
     for (int i = 0; i < m; ++i) {
       Y[i] = buf + (m * a + i) * tr;
@@ -288,11 +278,11 @@ void output_transform(const T* M, const Geom& g, index_t r0, index_t r1, index_t
         T* out[m];
         for (int q = 0; q < a; ++q) in[q] = mt + (a * q + k) * OT;
         for (int i = 0; i < m; ++i) out[i] = S[i][k];
-        lanes<Tiles<m>::AT, false, 1>(in, tx, out);
+        lanes<Tiles<m>::AT, false>(in, tx, out);
       }
       T* yo = y + n * g.O * P + o * P;
       for (int i = 0; i < m && oy + i < g.Ho; ++i) {
-        lanes<Tiles<m>::AT, false, 1>(S[i], tx, Y);  // A over columns
+        lanes<Tiles<m>::AT, false>(S[i], tx, Y);  // A over columns
         T* yr = yo + (oy + i) * g.Wo;  // yr[m j + l] = Y[l][j] + b inside the image
         if (accumulate)
           strided::scatter_phases<m, true>(Y, tx, b, yr, g.Wo, vl);
@@ -311,7 +301,7 @@ void grad_transform(const T* dy, const Geom& g, index_t r0, index_t r1, index_t 
   const index_t inside = g.Wo / m;  // tiles whose m columns are all inside the image
   const int vl = strided::block_lanes();
   parallel_for_isa(o0, o1, [&](index_t o) {
-    T* buf = scratch<T>(static_cast<std::size_t>((m + m * a) * tr)).data();
+    T* buf = thread_scratch<T>(static_cast<std::size_t>((m + m * a) * tr));
     T *Ph[m], *Q[m][a];  // Ph[l]: column l of each tile of one dY row; Q[i][k]: A over columns
     for (int l = 0; l < m; ++l) {
       Ph[l] = buf + l * tr;
@@ -329,7 +319,7 @@ void grad_transform(const T* dy, const Geom& g, index_t r0, index_t r1, index_t 
         strided::gather_phases<m, m>(yr, g.Wo, inside, Ph, tr, vl);  // Ph[l][j] = yr[m j + l]
         for (index_t j = inside; j < tx; ++j)                   // the last tile, cut by the edge: 0 outside
           for (int l = 0; l < m; ++l) Ph[l][j] = m * j + l < g.Wo ? yr[m * j + l] : T(0);
-        lanes<Tiles<m>::AT, true, 1>(Ph, tx, Q[i]);
+        lanes<Tiles<m>::AT, true>(Ph, tx, Q[i]);
       }
       T* mt = Mdy + o * Tb + (r - r0) * tx;
       for (int k = 0; k < a; ++k) {  // A over rows
@@ -337,7 +327,7 @@ void grad_transform(const T* dy, const Geom& g, index_t r0, index_t r1, index_t 
         T* out[a];
         for (int i = 0; i < m; ++i) in[i] = Q[i][k];
         for (int q = 0; q < a; ++q) out[q] = mt + (a * q + k) * OT;
-        lanes<Tiles<m>::AT, true, 1>(in, tx, out);
+        lanes<Tiles<m>::AT, true>(in, tx, out);
       }
     }
   });

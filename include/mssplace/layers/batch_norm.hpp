@@ -39,21 +39,16 @@ struct BatchNormNd {
   }
 
   output_type forward(Context<T>& ctx, const input_type& x) {
-    MSSPLACE_CHECK(x.shape().rank() == Rank, ShapeError, Rank == 4 ? "BatchNorm2d" : "BatchNorm1d", ": input has shape ",
-                   x.shape().str(), ", expected rank ", Rank);
-    if (ctx.training()) num_batches_tracked.value[0] += T(1);
     return ops::batch_norm(x, ctx.param(weight), ctx.param(bias), running_mean.value, running_var.value,
-                           ops::BatchNormOptions{.momentum = opt.momentum, .eps = opt.eps});
+                           begin_call(ctx, x));
   }
 
   /// relu(forward(x) + residual) (residual optional) as one fused op (ops::batch_norm_relu):
-  /// what ResNet blocks call when training; the same values as the three ops up to rounding.
+  /// what ResNet blocks and Sequential's BatchNorm-ReLU pairs run when training; the same
+  /// values as the three ops up to rounding.
   output_type forward_relu(Context<T>& ctx, const input_type& x, const Var<T>* residual = nullptr) {
-    MSSPLACE_CHECK(x.shape().rank() == Rank, ShapeError, Rank == 4 ? "BatchNorm2d" : "BatchNorm1d", ": input has shape ",
-                   x.shape().str(), ", expected rank ", Rank);
-    if (ctx.training()) num_batches_tracked.value[0] += T(1);
     return ops::batch_norm_relu(x, ctx.param(weight), ctx.param(bias), running_mean.value, running_var.value,
-                                ops::BatchNormOptions{.momentum = opt.momentum, .eps = opt.eps}, residual);
+                                begin_call(ctx, x), residual);
   }
 
   template <class V>
@@ -68,6 +63,15 @@ struct BatchNormNd {
   Options opt;
   Param<T> weight, bias;
   Param<T> running_mean, running_var, num_batches_tracked;  ///< buffers (not trainable)
+
+ private:
+  /// What both forwards do first: the rank check and, in training, PyTorch's batch count.
+  ops::BatchNormOptions begin_call(Context<T>& ctx, const input_type& x) {
+    MSSPLACE_CHECK(x.shape().rank() == Rank, ShapeError, Rank == 4 ? "BatchNorm2d" : "BatchNorm1d", ": input has shape ",
+                   x.shape().str(), ", expected rank ", Rank);
+    if (ctx.training()) num_batches_tracked.value[0] += T(1);
+    return {.momentum = opt.momentum, .eps = opt.eps};
+  }
 };
 
 }  // namespace detail

@@ -141,17 +141,7 @@ struct ResNet18Trunk : detail::ResNet18TrunkBase<Cin, T> {
     if constexpr (Cin == 3) detail::kaiming_normal_fan_out(this->template get<0>().weight, rng);
   }
   Conv2d<Cin, 64, T>& conv1() { return this->template get<0>(); }
-
-  /// The Sequential's fold, with bn1 + relu as one op when there is a tape; inference without
-  /// one runs the plain fold (its frozen descriptors stay bit for bit what they were).
-  typename Base::output_type forward(Context<T>& ctx, const Var<T>& x) {
-    if (!ctx.training() && !ctx.grad_enabled()) return Base::forward(ctx, x);
-    Var<T> y = this->template get<1>().forward_relu(ctx, this->template get<0>().forward(ctx, x));
-    y = this->template get<3>().forward(ctx, y);  // get<2> is the relu fused above
-    y = this->template get<4>().forward(ctx, y);
-    y = this->template get<5>().forward(ctx, y);
-    return this->template get<6>().forward(ctx, y);
-  }
+  // forward is the Sequential's: with a tape, bn1 + relu run as one op (its fusion rule).
 };
 
 /// The MSSPlace image feature extractor: ResNet18Trunk + lateral 1x1 conv 256 -> Lateral (bias).

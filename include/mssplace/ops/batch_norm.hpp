@@ -21,6 +21,7 @@
 #include "mssplace/autograd/context.hpp"
 #include "mssplace/core/dispatch.hpp"
 #include "mssplace/core/parallel.hpp"
+#include "mssplace/core/scratch.hpp"
 
 namespace mssplace::ops {
 
@@ -94,19 +95,6 @@ void bn_row_apply(const BnGeom& g, F&& f) {
 template <class F>
 void bn_apply(const BnGeom& g, F&& f) {
   parallel_for_isa(0, g.N * g.C, [&](index_t nc) { f(nc % g.C, nc * g.S, g.S); });
-}
-
-/// A per-thread buffer of at least n values (the gated gradient of one run), 64-byte
-/// aligned like the pool's tensors: Eigen's sums over a Map peel an unaligned head, so a
-/// buffer at an address that varies from run to run would change the order of the
-/// additions, and a resumed run would no longer repeat an uninterrupted one bit for bit.
-template <class T>
-T* bn_scratch(index_t n) {
-  constexpr std::size_t pad = 64 / sizeof(T);
-  thread_local std::vector<T> s;
-  if (s.size() < static_cast<std::size_t>(n) + pad) s.resize(static_cast<std::size_t>(n) + pad);
-  const auto p = reinterpret_cast<std::uintptr_t>(s.data());
-  return reinterpret_cast<T*>((p + 63) & ~std::uintptr_t{63});
 }
 
 /// out = g where y > 0, else 0 (ReLU's backward from its output). Both loads unconditional,
@@ -248,7 +236,7 @@ Var<T> bn_op(const char* name, const Var<T>& x, const Var<T>& weight, const Var<
     // The gated gradient of [off, off + len): gp itself without Relu, else a per-thread copy.
     auto gated = [&](index_t off, index_t len) -> const T* {
       if constexpr (!Relu) return gp + off;
-      T* buf = bn_scratch<T>(len);
+      T* buf = thread_scratch<T>(static_cast<std::size_t>(len));  // aligned: see core/scratch.hpp
       relu_gate(yp + off, gp + off, buf, len);
       return buf;
     };
@@ -300,19 +288,21 @@ Var<T> bn_op(const char* name, const Var<T>& x, const Var<T>& weight, const Var<
           UArray<T>(drp + off, len) += CUArray<T>(gg, len);
       }
     };
-    if (g.S == 1) {
+    if (g.S == 1) {  // [N, C]: one fused loop over each row, the row gated once
       bn_row_apply(g, [&](index_t n) {
-        if constexpr (!Relu) {  // the common [N, C] case: one fused loop over the row
-          const T* xr = xp + n * C;
-          const T* gr = gp + n * C;
+        const T* xr = xp + n * C;
+        const T* gg = gated(n * C, C);
+        if (dxp) {
           T* dx = dxp + n * C;
           for (index_t c = 0; c < C; ++c) {
             const auto k = static_cast<std::size_t>(c);
-            const T v = gr[c] * k1[k] + (xr[c] - mu[k]) * k2[k] + k3[k];
+            const T v = gg[c] * k1[k] + (xr[c] - mu[k]) * k2[k] + k3[k];
             dx[c] = fresh ? v : dx[c] + v;
           }
-        } else {
-          for (index_t c = 0; c < C; ++c) run(static_cast<std::size_t>(c), n * C + c, 1);
+        }
+        if (drp) {  // after dx: the residual may be x itself
+          T* dr = drp + n * C;
+          for (index_t c = 0; c < C; ++c) dr[c] = rfresh ? gg[c] : dr[c] + gg[c];
         }
       });
       return;
