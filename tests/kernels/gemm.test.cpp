@@ -2,6 +2,7 @@
 
 #include <mssplace/kernels/blas.hpp>
 #include <mssplace/kernels/gemm.hpp>
+#include <cstring>
 #include <limits>
 #include <string>
 #include <vector>
@@ -106,6 +107,48 @@ TEST_SUITE("kernels") {
   TEST_CASE("AVX2 SGEMM equals a double reference (transposes, edges, K-blocks, beta 0 / 1 / other)") {
 #if MSSPLACE_X86_DISPATCH
     check_kernel("avx2", Isa::avx2, kernels::avx2::sgemm);
+#else
+    MESSAGE("skipped: not an x86-64 GCC/Clang build");
+#endif
+  }
+
+  // A row-major B whose rows are 64-byte aligned and an odd number of lines apart is read in
+  // place (kernels/sgemm_blocked.hpp); the products must be the packed path's, bit for bit.
+  template <class Sgemm>
+  void check_in_place(const char* name, Isa needs, Sgemm sgemm) {
+    if (cpu_isa() < needs) {
+      MESSAGE("skipped ", name, ": this CPU has only ", isa_name(cpu_isa()));
+      return;
+    }
+    for (const Case& c : {Case{false, false, 64, 256, 64}, Case{true, false, 37, 70, 900}, Case{false, false, 13, 32, 5},
+                          Case{true, false, 250, 100, 33}}) {
+      CAPTURE(name);
+      CAPTURE(c.M);
+      CAPTURE(c.N);
+      CAPTURE(c.K);
+      Operands o = operands(c, 77);  // ldb = N + 7: packed
+      const index_t ld = (c.N + 15) / 16 * 16 + ((c.N + 15) / 16 % 2 == 0 ? 16 : 0);  // 16 x odd
+      REQUIRE(ld % 32 == 16);
+      Tensor<float> Bin = Tensor<float>::empty(Shape{c.K * ld});  // pool storage: 64-byte aligned
+      for (index_t k = 0; k < c.K; ++k)
+        for (index_t j = 0; j < ld; ++j) Bin[k * ld + j] = j < c.N ? o.B[k * o.ldb + j] : 7.0f;
+      for (float beta : {0.0f, 1.0f}) {
+        CAPTURE(beta);
+        std::vector<float> packed = o.C, in_place = o.C;
+        sgemm(c.ta, c.tb, c.M, c.N, c.K, 0.75f, o.A.data(), o.lda, o.B.data(), o.ldb, beta, packed.data(), o.ldc);
+        sgemm(c.ta, c.tb, c.M, c.N, c.K, 0.75f, o.A.data(), o.lda, Bin.data(), ld, beta, in_place.data(), o.ldc);
+        CHECK(check(c, o, in_place, 0.75f, beta) < 2e-6 * double(c.K) + 1e-6);
+        for (std::size_t i = 0; i < packed.size(); ++i) {
+          CAPTURE(i);
+          REQUIRE(std::memcmp(&packed[i], &in_place[i], sizeof(float)) == 0);
+        }
+      }
+    }
+  }
+  TEST_CASE("SGEMM reads an aligned B with an odd line stride in place, with the packed path's bits") {
+#if MSSPLACE_X86_DISPATCH
+    check_in_place("avx512", Isa::avx512, kernels::avx512::sgemm);
+    check_in_place("avx2", Isa::avx2, kernels::avx2::sgemm);
 #else
     MESSAGE("skipped: not an x86-64 GCC/Clang build");
 #endif

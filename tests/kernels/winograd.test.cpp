@@ -2,6 +2,7 @@
 
 #include <mssplace/autograd/gradcheck.hpp>
 #include <mssplace/ops/conv2d.hpp>
+#include <cmath>
 #include <string>
 
 #include "support/testing.hpp"
@@ -95,6 +96,36 @@ TEST_SUITE("kernels") {
       CHECK_MESSAGE(r.ok, r.report);
       CHECK(r.max_rel_error < 1e-6);
     }
+  }
+
+  TEST_CASE("Winograd backward assigns a fresh dx: every element written, none read") {
+    Knobs k;
+    const Cfg cfgs[] = {{2, 3, 9, 11, 2, 1, false}, {1, 2, 10, 7, 3, 0, false}, {2, 2, 8, 6, 2, 2, false},
+                        {1, 2, 5, 70, 2, 1, false}};
+    for (index_t tile : {2, 4})
+      for (index_t bf : {index_t{1} << 18, index_t{1}, index_t{300}})  // one block / one tile row / mixed
+        for (const auto& c : cfgs) {
+          CAPTURE(tile);
+          CAPTURE(bf);
+          CAPTURE(c.pad);
+          CAPTURE(c.w);
+          kernels::winograd::block_floats() = bf;
+          const index_t Ho = c.h + 2 * c.pad - 2, Wo = c.w + 2 * c.pad - 2;
+          const kernels::winograd::Geom g{c.n, c.cin, c.h, c.w, c.cout, c.pad, Ho, Wo, tile};
+          const auto x = testing::random_tensor({c.n, c.cin, c.h, c.w}, 41);
+          const auto w = testing::random_tensor({c.cout, c.cin, 3, 3}, 42);
+          const auto dy = testing::random_tensor({c.n, c.cout, Ho, Wo}, 43);
+          Tensor<double> U(Shape{g.a2(), g.O, g.C});
+          kernels::winograd::weight_transform(w.data(), g, U.data());
+          Tensor<double> added = Tensor<double>::full(x.shape(), 0.0);
+          Tensor<double> assigned = Tensor<double>::full(x.shape(), std::nan(""));  // read anywhere: NaN out
+          kernels::winograd::backward(x.data(), dy.data(), U.data(), g, index_t{0}, c.n, static_cast<double*>(nullptr), added.data(), false);
+          kernels::winograd::backward(x.data(), dy.data(), U.data(), g, index_t{0}, c.n, static_cast<double*>(nullptr), assigned.data(), true);
+          for (index_t i = 0; i < x.numel(); ++i) {
+            CAPTURE(i);
+            REQUIRE(assigned[i] == added[i]);
+          }
+        }
   }
 
   // F(4x4, 3x3) multiplies by up to 8 in A^T and 5 in B^T, so its float rounding is ~10x

@@ -51,14 +51,15 @@ struct Kernel {
     }
   }
 
-  /// C[0..mr) x [0..nr) = alpha * (Ap strip . Bp) + beta * C (beta = 0: C not read).
-  [[gnu::noinline]] MSSPLACE_TARGET_AVX2 static void micro(index_t kc, const float* Ap, const float* Bp, float* C,
-                                                           index_t ldc, index_t mr, index_t nr, float alpha,
+  /// C[0..mr) x [0..nr) = alpha * (Ap strip . Bp) + beta * C (beta = 0: C not read); row k
+  /// of the strip at Bp + k ldbp (NR packed, B's row stride in place).
+  [[gnu::noinline]] MSSPLACE_TARGET_AVX2 static void micro(index_t kc, const float* Ap, const float* Bp, index_t ldbp,
+                                                           float* C, index_t ldc, index_t mr, index_t nr, float alpha,
                                                            float beta) {
     __m256 acc[MR][2];
     for (int r = 0; r < MR; ++r) acc[r][0] = _mm256_setzero_ps(), acc[r][1] = _mm256_setzero_ps();
     for (index_t k = 0; k < kc; ++k) {
-      const __m256 b0 = _mm256_loadu_ps(Bp + k * NR), b1 = _mm256_loadu_ps(Bp + k * NR + 8);
+      const __m256 b0 = _mm256_loadu_ps(Bp + k * ldbp), b1 = _mm256_loadu_ps(Bp + k * ldbp + 8);
       const float* a = Ap + k * MR;
 #pragma GCC unroll 6
       for (int r = 0; r < MR; ++r) {

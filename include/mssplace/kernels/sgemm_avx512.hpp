@@ -74,17 +74,19 @@ MSSPLACE_TARGET_AVX512 inline __mmask16 first_lanes(index_t n) { return n >= 16 
 
 /// C[0..mr) x [0..nr) = alpha * (Ap strip . Bp) + beta * C (beta = 0: C not read),
 /// with NV = 2 registers per row (nr <= 32) or, for a narrow last strip, NV = 1
-/// (nr <= 16: half the FMAs; 12 chains still cover the FMA latency).
+/// (nr <= 16: half the FMAs; 12 chains still cover the FMA latency). Row k of the
+/// strip is at Bp + k ldbp: NR when packed, B's own row stride when read in place.
 template <int NV>
-[[gnu::noinline]] MSSPLACE_TARGET_AVX512 void micro_kernel(index_t kc, const float* Ap, const float* Bp, float* C, index_t ldc, index_t mr,
-                                    index_t nr, float alpha, float beta) {
+[[gnu::noinline]] MSSPLACE_TARGET_AVX512 void micro_kernel(index_t kc, const float* Ap, const float* Bp, index_t ldbp,
+                                                           float* C, index_t ldc, index_t mr, index_t nr, float alpha,
+                                                           float beta) {
   __m512 acc[MR][NV];
 #pragma GCC unroll 12
   for (int r = 0; r < MR; ++r)
     for (int v = 0; v < NV; ++v) acc[r][v] = _mm512_setzero_ps();
   for (index_t k = 0; k < kc; ++k) {
     __m512 b[NV];
-    for (int v = 0; v < NV; ++v) b[v] = _mm512_loadu_ps(Bp + k * NR + 16 * v);
+    for (int v = 0; v < NV; ++v) b[v] = _mm512_loadu_ps(Bp + k * ldbp + 16 * v);
     const float* a = Ap + k * MR;
 #pragma GCC unroll 12
     for (int r = 0; r < MR; ++r) {
@@ -146,12 +148,12 @@ struct Kernel {
   }
 
   /// The MR x 32 tile, or MR x 16 for a last strip of at most 16 columns.
-  static void micro(index_t kc, const float* Ap, const float* Bp, float* C, index_t ldc, index_t mr, index_t nr,
-                    float alpha, float beta) {
+  static void micro(index_t kc, const float* Ap, const float* Bp, index_t ldbp, float* C, index_t ldc, index_t mr,
+                    index_t nr, float alpha, float beta) {
     if (nr > 16)
-      micro_kernel<2>(kc, Ap, Bp, C, ldc, mr, nr, alpha, beta);
+      micro_kernel<2>(kc, Ap, Bp, ldbp, C, ldc, mr, nr, alpha, beta);
     else
-      micro_kernel<1>(kc, Ap, Bp, C, ldc, mr, nr, alpha, beta);
+      micro_kernel<1>(kc, Ap, Bp, ldbp, C, ldc, mr, nr, alpha, beta);
   }
 };
 

@@ -8,6 +8,7 @@
 // this loop only calls them). Row-major C[M, N] = alpha op(A) op(B) + beta C;
 // beta = 0: C is not read.
 #include <algorithm>
+#include <cstdint>
 
 #include "mssplace/core/shape.hpp"
 #include "mssplace/core/tensor.hpp"
@@ -49,6 +50,11 @@ void blocked_sgemm(bool ta, bool tb, index_t M, index_t N, index_t K, float alph
     return;
   }
   const index_t mc = std::min(MC, (M + MR - 1) / MR * MR), kcmax = std::min(K, KC);
+  // Full strips of a row-major B are read in place, unpacked (the same values in the same
+  // order: bit for bit what packing gives), when its rows start on 64-byte lines an odd
+  // number of lines apart: such a stride spreads the strip's rows over every L1 set, where
+  // a power-of-two stride would pile them into a few (then the copy is cheaper).
+  const bool in_place = !tb && ldb % 32 == 16 && reinterpret_cast<std::uintptr_t>(B) % 64 == 0;
   // Pool storage: no page faults per call (core/allocator.hpp).
   Tensor<float> packs = Tensor<float>::empty(Shape{(packed_a ? 0 : mc * kcmax) + kcmax * NR});
   float* Ap = packs.data();
@@ -64,10 +70,15 @@ void blocked_sgemm(bool ta, bool tb, index_t M, index_t N, index_t K, float alph
       else
         Kernel::pack_a(ta, mb, k0, kc, ta ? A + m0 : A + m0 * lda, lda, Ap);
       for (index_t j0 = 0; j0 < N; j0 += NR) {
-        Kernel::pack_b(tb, N, k0, kc, j0, B, ldb, Bp);  // again per A block: K x N x M / MC copies, << 2 M N K flops
         const index_t nr = std::min(NR, N - j0);
+        const float* Bs = B + k0 * ldb + j0;
+        index_t ldbs = ldb;
+        if (!(in_place && nr == NR)) {
+          Kernel::pack_b(tb, N, k0, kc, j0, B, ldb, Bp);  // again per A block: K x N x M / MC copies, << 2 M N K flops
+          Bs = Bp, ldbs = NR;
+        }
         for (index_t i0 = 0; i0 < mb; i0 += MR)
-          Kernel::micro(kc, Ab + i0 * kc, Bp, C + (m0 + i0) * ldc + j0, ldc, std::min(MR, mb - i0), nr, alpha, b);
+          Kernel::micro(kc, Ab + i0 * kc, Bs, ldbs, C + (m0 + i0) * ldc + j0, ldc, std::min(MR, mb - i0), nr, alpha, b);
       }
     }
   }

@@ -219,9 +219,12 @@ void input_transform(const T* x, const Geom& g, index_t r0, index_t r1, index_t 
 }
 
 /// dx += B dV_t B^T at every patch of rows [r0, r1), channels [c0, c1) (adjoint of input_transform).
+/// assign: dx holds no values yet and the calls cover its images' tile rows in order, so an image
+/// row the tile row above did not reach (patch rows p >= 2, or every row of tile row 0) is
+/// stored instead of added: no zero-fill pass over dx and no read of it on first touch.
 template <int m, class T>
 void input_transform_adjoint(const T* dV, const Geom& g, index_t r0, index_t r1, index_t c0, index_t c1, T* dx,
-                             index_t Tb) {
+                             index_t Tb, bool assign = false) {
   constexpr int a = m + 2;
   const index_t tx = g.tx(), ty = g.ty(), Wp = m * tx + 2, HW = g.H * g.W, CT = g.C * Tb, tr = round_lanes(tx);
   const int vl = strided::block_lanes();
@@ -249,7 +252,10 @@ void input_transform_adjoint(const T* dV, const Geom& g, index_t r0, index_t r1,
         lanes<Tiles<m>::BT, true>(Rr[p], tx, E);
         strided::overlap_add<m, a>(E, tx, Rw, Wp, vl);  // the padded row; tile j adds E[b][j] at column m j + b
         T* __restrict xr = xc + iy * g.W - g.pad;
-        for (index_t q = q0; q < q1; ++q) xr[q] += Rw[q];
+        if (assign && (p >= 2 || r % ty == 0))  // the patch above ends at its row m + 1 = our row 1
+          std::copy(Rw + q0, Rw + q1, xr + q0);
+        else
+          for (index_t q = q0; q < q1; ++q) xr[q] += Rw[q];
       }
     }
   });
@@ -363,8 +369,12 @@ inline index_t block_rows(const Geom& g) {
 }
 
 /// Row stride of the V / M matrices of a block of Tb tiles: the transforms' full-width
-/// lanes may run up to kLanes - 1 tiles past a block's last tile (see lanes).
-inline index_t block_ld(index_t Tb) { return round_lanes(Tb) + kLanes; }
+/// lanes may run up to kLanes - 1 tiles past a block's last tile (see lanes), and an odd
+/// number of 64-byte lines, so the GEMMs read V and M in place (kernels/sgemm_blocked.hpp).
+inline index_t block_ld(index_t Tb) {
+  const index_t ld = round_lanes(Tb) + kLanes;
+  return ld % 32 == 0 ? ld + 16 : ld;
+}
 
 /// Runs f(r0, r1, T1, V, M, ld) over the tile blocks of images [n0, n1): rows [r0, r1)
 /// holding T1 tiles, with block buffers V (alpha^2 x C x ld) and M (alpha^2 x O x ld).
@@ -421,7 +431,8 @@ void forward_m(const T* x, const T* U, const T* bias, const Geom& g, index_t n0,
 }
 
 template <int m, class T>
-void backward_m(const T* x, const T* dy, const T* U, const Geom& g, index_t n0, index_t n1, T* dU, T* dx) {
+void backward_m(const T* x, const T* dy, const T* U, const Geom& g, index_t n0, index_t n1, T* dU, T* dx,
+                bool dx_fresh) {
   const WeightOperands<T> ut(U, g, true, dx && several_blocks(g, n0, n1));
   for_tile_blocks<T>(g, n0, n1, [&](index_t r0, index_t r1, index_t T1, T* V, T* M, index_t ld) {
     grad_transform<m>(dy, g, r0, r1, 0, g.O, M, ld);
@@ -433,7 +444,7 @@ void backward_m(const T* x, const T* dy, const T* U, const Geom& g, index_t n0, 
     }
     if (dx) {
       for (index_t xi = 0; xi < g.a2(); ++xi) ut.multiply(xi, T1, M + xi * g.O * ld, ld, V + xi * g.C * ld);
-      input_transform_adjoint<m>(V, g, r0, r1, 0, g.C, dx, ld);
+      input_transform_adjoint<m>(V, g, r0, r1, 0, g.C, dx, ld, dx_fresh);
     }
   });
 }
@@ -454,10 +465,12 @@ template <class T>
 void forward(const T* x, const T* U, const T* bias, const Geom& g, index_t n0, index_t n1, T* y) {
   g.m == 4 ? forward_m<4>(x, U, bias, g, n0, n1, y) : forward_m<2>(x, U, bias, g, n0, n1, y);
 }
-/// Backward over images [n0, n1): dU += sum_t Mdy V^T (when dU), dx += adjoint (when dx).
+/// Backward over images [n0, n1): dU += sum_t Mdy V^T (when dU), dx += adjoint (when dx);
+/// dx_fresh: dx of these images is uninitialised and gets the adjoint assigned (no zero-fill).
 template <class T>
-void backward(const T* x, const T* dy, const T* U, const Geom& g, index_t n0, index_t n1, T* dU, T* dx) {
-  g.m == 4 ? backward_m<4>(x, dy, U, g, n0, n1, dU, dx) : backward_m<2>(x, dy, U, g, n0, n1, dU, dx);
+void backward(const T* x, const T* dy, const T* U, const Geom& g, index_t n0, index_t n1, T* dU, T* dx,
+              bool dx_fresh = false) {
+  g.m == 4 ? backward_m<4>(x, dy, U, g, n0, n1, dU, dx, dx_fresh) : backward_m<2>(x, dy, U, g, n0, n1, dU, dx, dx_fresh);
 }
 
 }  // namespace mssplace::kernels::winograd

@@ -173,7 +173,7 @@ Var<T> conv2d_winograd(const Var<T>& x, const Var<T>& w, const Var<T>* bias, con
   });
 
   auto backward = [x, w, xv, U, g](Context<T>& c, const Tensor<T>& gy, Tensor<T>* gb) {
-    const GradSlot<T> gx = c.grad_slot(x);  // fresh: each thread zeroes its own items first
+    const GradSlot<T> gx = c.grad_slot(x);  // fresh: the kernel assigns it (no zero-fill)
     Tensor<T>* gw = c.grad_sink(w);
     const index_t P = g.Ho * g.Wo;
     if (gb)
@@ -189,8 +189,8 @@ Var<T> conv2d_winograd(const Var<T>& x, const Var<T>& w, const Var<T>* bias, con
         du[static_cast<std::size_t>(tid)] = Tensor<T>(U.shape());
         dU = du[static_cast<std::size_t>(tid)].data();
       }
-      if (gx && gx.fresh) std::fill(gx->data() + lo * g.C * g.H * g.W, gx->data() + hi * g.C * g.H * g.W, T(0));
-      kernels::winograd::backward(xv.data(), gy.data(), U.data(), g, lo, hi, dU, gx ? gx->data() : nullptr);
+      kernels::winograd::backward(xv.data(), gy.data(), U.data(), g, lo, hi, dU, gx ? gx->data() : nullptr,
+                                  gx && gx.fresh);  // fresh: assigned, every element once at least
     });
     if (!gw) return;
     for (int t = 1; t < nt; ++t) du[0].array() += du[static_cast<std::size_t>(t)].array();
