@@ -66,15 +66,6 @@ struct Geom {
   index_t rows() const { return N * ty(); }  // flattened tile rows
 };
 
-/// row[q] = src[q - pad] for q in [0, n) (0 outside [0, W)): one padded image row.
-template <class T>
-void padded_row(const T* src, index_t W, index_t pad, index_t n, T* row) {
-  const index_t q0 = std::clamp<index_t>(pad, 0, n), q1 = std::clamp<index_t>(W + pad, q0, n);
-  std::fill(row, row + q0, T(0));
-  std::copy(src + (q0 - pad), src + (q1 - pad), row + q0);
-  std::fill(row + q1, row + n, T(0));
-}
-
 /// Lanes per block of `lanes`; rows it reads and writes are padded to a multiple.
 constexpr index_t kLanes = 16;
 inline index_t round_lanes(index_t n) { return (n + kLanes - 1) / kLanes * kLanes; }
@@ -188,25 +179,29 @@ void weight_transform_adjoint(const T* dU, index_t O, index_t C, T* dw) {
 template <int m, class T>
 void input_transform(const T* x, const Geom& g, index_t r0, index_t r1, index_t c0, index_t c1, T* V, index_t Tb) {
   constexpr int a = m + 2;
-  const index_t tx = g.tx(), ty = g.ty(), Wp = m * tx + 2, HW = g.H * g.W, CT = g.C * Tb;
-  const index_t Pw = round_lanes(m * round_lanes(tx) + a);  // row pitch: room for full-width lanes
-  const index_t tr = round_lanes(tx);
+  const index_t tx = g.tx(), ty = g.ty(), HW = g.H * g.W, CT = g.C * Tb;
+  const index_t Pw = round_lanes(m * round_lanes(tx) + a);  // row pitch: room for the phase gathers
+  const index_t tr = round_lanes(tx), W = g.W, pad = g.pad;
   const int vl = strided::block_lanes();
   parallel_for_isa(c0, c1, [&](index_t c) {
-    T* buf = thread_scratch<T>(static_cast<std::size_t>(2 * a * Pw + a * tr));
-    T *d[a], *R[a], *P[a];  // d[k]: padded patch row k; R[i]: B^T over rows, every column; P: R[i]'s phases
-    for (int k = 0; k < a; ++k) d[k] = buf + k * Pw, R[k] = buf + (a + k) * Pw, P[k] = buf + 2 * a * Pw + k * tr;
+    T* buf = thread_scratch<T>(static_cast<std::size_t>(a * Pw + a * tr + W));
+    T *R[a], *P[a], *Rx[a];  // R[i]: B^T over the patch rows, padded; Rx[i]: its image columns; P: R[i]'s phases
+    const T* d[a];           // the patch rows: image rows in place, or a row of zeros above / below the image
+    T* zeros = buf + a * Pw + a * tr;
+    std::fill_n(zeros, W, T(0));
+    for (int k = 0; k < a; ++k) {
+      R[k] = buf + k * Pw, P[k] = buf + a * Pw + k * tr, Rx[k] = R[k] + pad;
+      std::fill_n(R[k], pad, T(0));                  // the padding columns of B^T d are 0:
+      std::fill(R[k] + pad + W, R[k] + Pw, T(0));  // d is 0 there
+    }
     for (index_t r = r0; r < r1; ++r) {
-      const index_t n = r / ty, y0 = m * (r % ty) - g.pad;
+      const index_t n = r / ty, y0 = m * (r % ty) - pad;
       const T* xc = x + n * g.C * HW + c * HW;
       for (int k = 0; k < a; ++k) {
         const index_t iy = y0 + k;
-        if (iy < 0 || iy >= g.H)
-          std::fill_n(d[k], Wp, T(0));
-        else
-          padded_row(xc + iy * g.W, g.W, g.pad, Wp, d[k]);
+        d[k] = iy < 0 || iy >= g.H ? zeros : xc + iy * W;
       }
-      lanes<Tiles<m>::BT, false>(d, Pw, R);
+      lanes<Tiles<m>::BT, false, true>(d, W, Rx);  // exact: reads no column past the image row
       T* vt = V + c * Tb + (r - r0) * tx;
       for (int i = 0; i < a; ++i) {  // B over columns: tile j reads columns m j .. m j + a - 1
         T* out[a];
