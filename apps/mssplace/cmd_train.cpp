@@ -1,6 +1,7 @@
 // mssplace train: trains one MSSPlace branch (lidar, image, semantic or text)
 // on a dataset in the OpenPlaceRecognition Oxford layout, or the bev branch on
-// KITTI-BEV sequences (--dataset kitti-bev, the bev recipe's defaults), all through
+// KITTI-BEV sequences (--dataset kitti-bev) or raw KITTI odometry scans rasterised to
+// BEV images first (--dataset kitti), with the bev recipe's defaults, all through
 // the same generic recipe, writing
 // OUT/log.jsonl (one JSON object per epoch), OUT/best.safetensors and
 // OUT/last.safetensors (weights loadable by `mssplace infer`), and
@@ -60,11 +61,12 @@ std::vector<std::string> split_list(const std::string& s) {
 void run_bev(const Args& a, const CLI::App& app, mssplace::Collective* comm) {
   using namespace mssplace;
   MSSPLACE_CHECK(!app.count("--modality") || a.modality == "bev" || a.modality == "bev-netvlad", ValueError,
-                 "train --dataset kitti-bev trains the bev modality, not --modality ", a.modality);
+                 "train --dataset ", a.dataset, " trains the bev modality, not --modality ", a.modality);
   if (a.threads > 0) set_num_threads(a.threads);
   BevTrainConfig c = a.bev;
   if (a.modality == "bev-netvlad") c.head = "netvlad";
   c.root = a.data;
+  c.dataset = a.dataset;
   c.sequences = split_list(a.sequences);
   c.out_dir = a.out;
   c.progress = !a.quiet && (!comm || comm->rank() == 0);
@@ -93,11 +95,11 @@ void run_bev(const Args& a, const CLI::App& app, mssplace::Collective* comm) {
 
 void train(const Args& a, const CLI::App& app, mssplace::Collective* comm) {
   using namespace mssplace;
-  if (a.dataset == "kitti-bev") {
+  if (a.dataset == "kitti-bev" || a.dataset == "kitti") {  // kitti: raw scans rasterised to BEV images first
     return run_bev(a, app, comm);
   }
   MSSPLACE_CHECK(a.dataset == "oxford" || a.dataset == "nclt", ValueError, "train --dataset ", a.dataset,
-                 ": training on raw KITTI scans is not available yet (use kitti-bev, oxford or nclt)");
+                 ": unknown dataset (expected oxford, nclt, kitti or kitti-bev)");
   if (a.threads > 0) set_num_threads(a.threads);
   UnimodalConfig c;
   c.modality = a.modality;
@@ -170,12 +172,12 @@ mssplace::cli::Register reg{{"train", "Train one branch (lidar, image, semantic,
                                std::string help;
                                for (const auto& n : mssplace::task_names(mssplace::BuiltinTasks{}, false))
                                  help += (help.empty() ? "" : " | ") + n;
-                               app.add_option("--modality,-m", a->modality, help + " (bev: with --dataset kitti-bev)")
+                               app.add_option("--modality,-m", a->modality, help + " (bev: with --dataset kitti-bev or kitti)")
                                    ->check(CLI::IsMember(modalities));
                                app.add_option("--cameras", a->cameras, "camera set F, F+B, L+R, A or a comma list of names")
                                    ->capture_default_str();
-                               app.add_option("--epochs", a->epochs, "epochs")->capture_default_str();
-                               app.add_option("--milestones", a->milestones, "MultiStepLR milestones (lr x0.1 after each)")
+                               app.add_option("--epochs", a->epochs, "epochs (kitti-bev, kitti: 30 unless given)")->capture_default_str();
+                               app.add_option("--milestones", a->milestones, "MultiStepLR milestones (lr x0.1 after each; kitti-bev, kitti: 20 unless given)")
                                    ->capture_default_str();
                                app.add_option("--lr", a->lr, "Adam learning rate")->capture_default_str();
                                app.add_option("--weight-decay", a->wd, "coupled L2 weight decay")->capture_default_str();
@@ -193,7 +195,7 @@ mssplace::cli::Register reg{{"train", "Train one branch (lidar, image, semantic,
                                app.add_flag("--quiet,-q", a->quiet, "no progress bars");
                                app.add_option("--dataset", a->dataset, "oxford | nclt | kitti | kitti-bev")
                                    ->check(CLI::IsMember({"oxford", "nclt", "kitti", "kitti-bev"}))->capture_default_str();
-                               app.add_option("--sequences", a->sequences, "kitti-bev: training sequences (comma list)")
+                               app.add_option("--sequences", a->sequences, "kitti-bev, kitti: training sequences (comma list)")
                                    ->capture_default_str();
                                auto& b = a->bev;
                                app.add_option("--head", b.head, "bev: gem | netvlad")->check(CLI::IsMember({"gem", "netvlad"}))->capture_default_str();

@@ -41,22 +41,13 @@ inline void check_dataset(const std::string& d) {
                  "unknown dataset '", d, "' (expected oxford, nclt, kitti or kitti-bev)");
 }
 
-/// <root>/sequences/<seq> when it exists (the KITTI odometry download), else <root>/<seq>.
-inline std::string kitti_sequence_dir(const std::string& root, const std::string& seq) {
-  const std::string a = root + "/sequences/" + seq;
-  return std::filesystem::is_directory(a) ? a : root + "/" + seq;
-}
-
 /// Frame positions (x, y in metres) of a KITTI sequence of either kind.
 inline std::vector<Position> kitti_positions(const std::string& dataset, const std::string& root, const std::string& seq) {
   if (dataset == "kitti-bev") return data::open_kitti_bev(root, seq).positions();
   MSSPLACE_CHECK(dataset == "kitti", ValueError, "frame positions: dataset ", dataset, " is not a KITTI kind");
-  const std::string dir = kitti_sequence_dir(root, seq);
+  const std::string dir = data::kitti_sequence_dir(root, seq);
   MSSPLACE_CHECK(std::filesystem::is_directory(dir), IoError, dir, ": no such KITTI sequence directory");
-  data::KittiSequence s(dir);
-  std::vector<Position> p;
-  for (index_t i = 0; i < s.size(); ++i) p.push_back({s.lidar_pose(i)(0, 3), s.lidar_pose(i)(1, 3)});
-  return p;
+  return data::kitti_positions(data::KittiSequence(dir));
 }
 
 /// Weights and their configuration; the modality from the configuration or --modality (never contradicting).
@@ -122,7 +113,7 @@ inline ScanFiles scan_files(const SourceArgs& a) {
     return f;
   }
   MSSPLACE_CHECK(!a.sequence.empty(), ValueError, "--dataset kitti needs --sequence");
-  data::KittiSequence s(kitti_sequence_dir(a.data, a.sequence));
+  data::KittiSequence s(data::kitti_sequence_dir(a.data, a.sequence));
   for (index_t i = 0; i < s.size(); ++i) f.files.push_back(s.scan_path(i));
   return f;
 }

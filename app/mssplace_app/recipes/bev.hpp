@@ -3,7 +3,8 @@
 // the generic unimodal recipe (recipes/unimodal.hpp: positive pairs within 10 m,
 // batch-hard triplets, --resume, several ranks) over the named KITTI-BEV sequences,
 // with BEV augmentations; validation and model selection on a held-out part of those
-// same sequences (recipes/bev_source.hpp). BevTrainConfig holds this recipe's defaults
+// same sequences (recipes/bev_source.hpp). The sequences are BEVPlace's BEV images
+// (--dataset kitti-bev) or raw KITTI Velodyne scans rasterised first (--dataset kitti). BevTrainConfig holds this recipe's defaults
 // (docs/real-data.md).
 #include <string>
 #include <vector>
@@ -16,7 +17,8 @@
 namespace mssplace {
 
 struct BevTrainConfig {
-  std::string root;                                   ///< kitti-bev root (<root>/<seq>/imgs, pose.txt)
+  std::string root;                                   ///< kitti-bev root (<root>/<seq>/imgs, pose.txt), or KITTI odometry's
+  std::string dataset = "kitti-bev";                  ///< kitti-bev (BEV PNGs), or kitti (raw scans, rasterised first)
   std::vector<std::string> sequences{"02", "05", "06"};
   bool hold_out_queries = true;                       ///< leave each sequence's protocol queries out for validation
   index_t val_stride = 3;                             ///< validation uses every k-th frame (speed; 1 = all)
@@ -24,8 +26,8 @@ struct BevTrainConfig {
   data::BevAugmentOptions augment{};
   bool use_augment = true;
   std::string head = "gem";                           ///< gem | netvlad
-  int epochs = 6;
-  std::vector<int> milestones{4};
+  int epochs = 30;                                    ///< 30 beat 6 and 12 on every unseen fold (docs/real-data.md)
+  std::vector<int> milestones{20};
   double lr = 1e-3, weight_decay = 1e-4;
   index_t batch_size = 16, batch_limit = 64;
   bool dynamic_batch = true;
@@ -45,8 +47,8 @@ struct BevTrainConfig {
 };
 
 inline BevSplitOptions bev_split_options(const BevTrainConfig& c) {
-  return {.root = c.root, .sequences = c.sequences, .hold_out_queries = c.hold_out_queries, .val_stride = c.val_stride,
-          .frame_stride = c.frame_stride};
+  return {.root = c.root, .sequences = c.sequences, .dataset = c.dataset, .hold_out_queries = c.hold_out_queries,
+          .val_stride = c.val_stride, .frame_stride = c.frame_stride};
 }
 inline BevSplit bev_split(const BevTrainConfig& c) { return bev_split(bev_split_options(c)); }
 
@@ -60,7 +62,7 @@ struct BevTrainResult {
 /// The configuration stored with BEV weights of this recipe (what the bev task writes; width x height: the frames').
 inline io::RunConfig bev_run_config(const BevTrainConfig& c, int width = 151, int height = 151) {
   io::RunConfig rc;
-  bev_run_config_into(rc, c.input, c.head, c.sequences, width, height);
+  bev_run_config_into(rc, c.input, c.head, c.sequences, width, height, c.dataset);
   return rc;
 }
 
@@ -70,7 +72,7 @@ inline UnimodalConfig unimodal_config(const BevTrainConfig& c) {
   UnimodalConfig u;
   u.modality = c.head == "gem" ? "bev" : "bev-netvlad";
   u.root = c.root;
-  u.dataset = "kitti-bev";
+  u.dataset = c.dataset;
   u.sequences = c.sequences;
   u.hold_out_queries = c.hold_out_queries;
   u.val_stride = c.val_stride;

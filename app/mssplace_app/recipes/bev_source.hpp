@@ -7,10 +7,15 @@
 // held-out validation), source_positions, source_fingerprint (what every rank must
 // agree on), has_validation and validate_split (mean Recall@1 over the sequences).
 #include <algorithm>
+#include <exception>
+#include <filesystem>
 #include <string>
 #include <type_traits>
 #include <vector>
 
+#include "mssplace/core/parallel.hpp"
+#include "mssplace/data/bev_raster.hpp"
+#include "mssplace/data/kitti.hpp"
 #include "mssplace/data/kitti_bev.hpp"
 #include "mssplace/eval/frame_protocol.hpp"
 #include "mssplace/task/bev.hpp"
@@ -19,8 +24,10 @@ namespace mssplace {
 
 /// Which frames of which sequences train and validate.
 struct BevSplitOptions {
-  std::string root;                      ///< kitti-bev root (<root>/<seq>/imgs, pose.txt)
+  std::string root;                      ///< kitti-bev root (<root>/<seq>/imgs, pose.txt) or KITTI odometry root
   std::vector<std::string> sequences{"02", "05", "06"};
+  std::string dataset = "kitti-bev";     ///< kitti-bev, or kitti: <root>/sequences/<seq>/velodyne/*.bin rasterised
+  data::BevRasterOptions raster{};       ///< kitti: the rasteriser (BEVPlace's generator; stored with the weights)
   bool hold_out_queries = true;          ///< leave each sequence's protocol queries out for validation
   index_t val_stride = 3;                ///< validation uses every k-th frame (speed; 1 = all)
   index_t frame_stride = 2;              ///< train on every k-th frame (1 = all; frames are ~1 m apart)
@@ -40,35 +47,87 @@ struct BevSplit {
   std::vector<eval::FrameProtocol> val_protocol;
 };
 
+/// One sequence's frames as BEV images, with their positions.
+struct BevSequenceData {
+  std::string name;
+  std::vector<Position> positions;
+  std::vector<data::Image8> images;
+};
+
+/// A raw KITTI odometry sequence's scans rasterised to BEV images, in parallel; an error names the scan.
+inline std::vector<data::Image8> rasterise_kitti(const data::KittiSequence& s, const data::BevRasterOptions& ro) {
+  std::vector<data::Image8> out(static_cast<std::size_t>(s.size()));
+  std::vector<std::string> errors(out.size());
+  parallel_for(0, s.size(), [&](index_t i) {
+    try {
+      out[static_cast<std::size_t>(i)] = data::rasterise_bev(data::read_kitti_scan(s.scan_path(i)), ro);
+    } catch (const std::exception& e) {
+      errors[static_cast<std::size_t>(i)] = s.scan_path(i) + ": " + e.what();
+    }
+  }, 4);
+  for (const auto& e : errors) MSSPLACE_CHECK(e.empty(), IoError, e);
+  return out;
+}
+
+/// Every named sequence in c.dataset's layout. All are opened (and checked: directories, pose
+/// and calibration files, one image or scan per pose) before any image is decoded or scan
+/// rasterised, so a broken layout fails before the slow part.
+inline std::vector<BevSequenceData> load_bev_sequences(const BevSplitOptions& c) {
+  MSSPLACE_CHECK(c.dataset == "kitti-bev" || c.dataset == "kitti", ValueError, "train bev: dataset '", c.dataset,
+                 "' (expected kitti-bev or kitti)");
+  std::vector<BevSequenceData> out;
+  if (c.dataset == "kitti-bev") {
+    std::vector<data::KittiBevSequence> seqs;
+    for (const auto& s : c.sequences) seqs.push_back(data::open_kitti_bev(c.root, s));
+    for (const auto& s : seqs) out.push_back({s.sequence(), s.positions(), s.load_all()});
+    return out;
+  }
+  std::vector<data::KittiSequence> seqs;
+  for (const auto& s : c.sequences) {
+    const std::string dir = data::kitti_sequence_dir(c.root, s);
+    MSSPLACE_CHECK(std::filesystem::is_directory(dir), IoError, dir, ": no such KITTI sequence directory (layout: ",
+                   c.root, "/sequences/NN/velodyne/*.bin with calib.txt and poses)");
+    seqs.emplace_back(dir);
+    const auto& q = seqs.back();
+    for (index_t i = 0; i < q.size(); ++i)
+      MSSPLACE_CHECK(q.has_scan(i), IoError, q.scan_path(i), ": missing scan (the poses of ", dir, " list ", q.size(),
+                     " frames, so scans 000000..", q.size() - 1, " are expected)");
+  }
+  for (std::size_t k = 0; k < seqs.size(); ++k)
+    out.push_back({c.sequences[k], data::kitti_positions(seqs[k]), rasterise_kitti(seqs[k], c.raster)});
+  return out;
+}
+
 inline BevSplit bev_split(const BevSplitOptions& c) {
   MSSPLACE_CHECK(!c.sequences.empty(), ValueError, "train bev: no sequences");
   MSSPLACE_CHECK(c.val_stride >= 1 && c.frame_stride >= 1, ValueError, "train bev: strides must be >= 1");
-  // Open (and check) every sequence before decoding any image: a broken layout fails fast.
-  std::vector<data::KittiBevSequence> seqs;
-  for (const auto& s : c.sequences) seqs.push_back(data::open_kitti_bev(c.root, s));
+  std::vector<BevSequenceData> seqs = load_bev_sequences(c);
   BevSplit sp;
   sp.train.sequences = c.sequences;
+  sp.train.dataset = c.dataset;
   for (std::size_t k = 0; k < seqs.size(); ++k) {
-    const auto& seq = seqs[k];
+    auto& seq = seqs[k];
+    const index_t size = static_cast<index_t>(seq.images.size());
     const bool has_protocol = std::find(eval::bevplace_sequences().begin(), eval::bevplace_sequences().end(),
-                                        seq.sequence()) != eval::bevplace_sequences().end();
-    auto images = seq.load_all();
+                                        seq.name) != eval::bevplace_sequences().end();
+    auto& images = seq.images;
     const double offset = 1e6 * static_cast<double>(k + 1);  // sequences never neighbour each other
     eval::FrameProtocol p;
-    if (has_protocol) p = eval::bevplace_protocol(seq.sequence());
+    if (has_protocol) p = eval::bevplace_protocol(seq.name);
     const bool hold = c.hold_out_queries && has_protocol;
     BevFrames val;
-    val.sequences = {seq.sequence()};
+    val.sequences = {seq.name};
+    val.dataset = c.dataset;
     bool first_query = true;
     eval::FrameProtocol vp = p;
     vp.name = p.name + "-holdout";
-    for (index_t i = 0; i < seq.size(); ++i) {
+    for (index_t i = 0; i < size; ++i) {
       const bool is_query = hold && i >= p.query_first && i <= p.query_last;
-      Position pos = seq.positions()[static_cast<std::size_t>(i)];
+      Position pos = seq.positions[static_cast<std::size_t>(i)];
       if (!is_query && i % c.frame_stride == 0) {
         sp.train.images.push_back(images[static_cast<std::size_t>(i)]);
         sp.train.positions.push_back({pos.northing + offset, pos.easting});
-        sp.train.sequence.push_back(seq.sequence());
+        sp.train.sequence.push_back(seq.name);
         sp.train.frame.push_back(i);
       }
       const bool in_db = i >= p.db_first && i <= p.db_last, in_q = i >= p.query_first && i <= p.query_last;
@@ -78,7 +137,7 @@ inline BevSplit bev_split(const BevSplitOptions& c) {
         vp.query_last = val.size();
         val.images.push_back(images[static_cast<std::size_t>(i)]);
         val.positions.push_back(pos);
-        val.sequence.push_back(seq.sequence());
+        val.sequence.push_back(seq.name);
         val.frame.push_back(i);
       }
     }
@@ -97,10 +156,11 @@ inline BevSplit bev_split(const BevSplitOptions& c) {
 /// The training frames and the held-out validation of the sequences c names (c: the recipe's configuration).
 template <class Config>
 TaskSplits<BevFrames, BevValidation> open_task_splits(std::type_identity<BevFrames>, const Config& c) {
-  MSSPLACE_CHECK(c.dataset == "kitti-bev", ValueError, "the ", c.modality, " modality trains on --dataset kitti-bev, not ",
-                 c.dataset);
-  BevSplit sp = bev_split(BevSplitOptions{.root = c.root, .sequences = c.sequences, .hold_out_queries = c.hold_out_queries,
-                                          .val_stride = c.val_stride, .frame_stride = c.frame_stride});
+  MSSPLACE_CHECK(c.dataset == "kitti-bev" || c.dataset == "kitti", ValueError, "the ", c.modality,
+                 " modality trains on --dataset kitti-bev or kitti, not ", c.dataset);
+  BevSplit sp = bev_split(BevSplitOptions{.root = c.root, .sequences = c.sequences, .dataset = c.dataset,
+                                          .hold_out_queries = c.hold_out_queries, .val_stride = c.val_stride,
+                                          .frame_stride = c.frame_stride});
   return {std::move(sp.train), BevValidation{std::move(sp.val), std::move(sp.val_protocol)}};
 }
 

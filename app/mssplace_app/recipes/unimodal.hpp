@@ -36,7 +36,7 @@ namespace mssplace {
 struct UnimodalConfig {
   std::string modality = "lidar";                  ///< a task's name (or alias) in the registry
   std::string root;                                ///< dataset root (train.csv, test.csv, tracks)
-  std::string dataset = "oxford";                  ///< layout of root: oxford or nclt
+  std::string dataset = "oxford";                  ///< layout of root: oxford or nclt; bev: kitti-bev or kitti
   std::vector<std::string> cameras{"stereo_centre"};
   std::string val_subset = "test";                 ///< split evaluated after every epoch (the reference selects on test)
   double voxel = 0.01;
@@ -204,6 +204,7 @@ std::uint64_t run_hash(const UnimodalConfig& c, const Train& train, const Val& v
     s += "|" + std::to_string(v);
   for (int m : c.milestones) s += "|m" + std::to_string(m);
   if constexpr (!reads_place_dataset<Tk>) {  // the bev source's own settings
+    s += "|d" + c.dataset;
     for (const auto& q : c.sequences) s += "|s" + q;
     for (double v : {static_cast<double>(c.hold_out_queries), static_cast<double>(c.val_stride),
                      static_cast<double>(c.frame_stride), static_cast<double>(c.bev_input.pool),

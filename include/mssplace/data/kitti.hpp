@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "mssplace/core/error.hpp"
+#include "mssplace/core/geo.hpp"
 #include "mssplace/data/cloud_io.hpp"
 #include "mssplace/data/sample.hpp"
 
@@ -157,6 +158,12 @@ struct KittiOptions {
   bool keep_reflectance = false;  ///< samples carry [N, 4] instead of [N, 3]
 };
 
+/// <root>/sequences/<seq> when it exists (the KITTI odometry download), else <root>/<seq>.
+inline std::string kitti_sequence_dir(const std::string& root, const std::string& seq) {
+  const std::string a = root + "/sequences/" + seq;
+  return std::filesystem::is_directory(a) ? a : root + "/" + seq;
+}
+
 /// A KITTI odometry sequence as a place dataset (one row per scan that exists).
 class KittiSequence {
  public:
@@ -211,5 +218,13 @@ class KittiSequence {
   std::vector<Pose> poses_;
   std::vector<double> times_;
 };
+
+/// Frame positions of a sequence: the LiDAR poses' x and y (metres), BEVPlace's places.
+inline std::vector<Position> kitti_positions(const KittiSequence& s) {
+  std::vector<Position> p;
+  p.reserve(static_cast<std::size_t>(s.size()));
+  for (index_t i = 0; i < s.size(); ++i) p.push_back({s.lidar_pose(i)(0, 3), s.lidar_pose(i)(1, 3)});
+  return p;
+}
 
 }  // namespace mssplace::data

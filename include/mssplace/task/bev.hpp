@@ -68,6 +68,7 @@ struct BevFrames {
   std::vector<std::string> sequence;  ///< per frame
   std::vector<index_t> frame;         ///< per frame: its index in its sequence
   std::vector<std::string> sequences; ///< the sequences these frames were taken from, in order
+  std::string dataset = "kitti-bev";  ///< their layout: kitti-bev (BEV PNGs) or kitti (raw scans, rasterised)
   index_t size() const { return static_cast<index_t>(images.size()); }
 };
 
@@ -108,14 +109,15 @@ Tensor<float> describe_bev(Model& model, const std::vector<data::Image8>& images
 /// The configuration stored with BEV weights: what describe/eval need to feed the model the same inputs
 /// (image size after pooling or polar resampling, pixels / 255, the pool) and where it came from.
 inline void bev_run_config_into(io::RunConfig& rc, const BevInputOptions& in, std::string_view head,
-                                const std::vector<std::string>& sequences, int width = 151, int height = 151) {
+                                const std::vector<std::string>& sequences, int width = 151, int height = 151,
+                                const std::string& dataset = "kitti-bev") {
   rc.modality = "bev";
   const bool polar = in.polar();
   rc.image = io::ImageConfig{polar ? in.polar_rings : height / in.pool, polar ? in.polar_sectors : width / in.pool, {0.0}, {1.0}};
-  rc.bev = {{"source", "bevplace-density-png"}, {"width", width}, {"height", height}, {"pool", in.pool},
+  rc.bev = {{"source", dataset == "kitti" ? "kitti-velodyne-rasterised" : "bevplace-density-png"}, {"width", width}, {"height", height}, {"pool", in.pool},
             {"polar_rings", in.polar_rings}, {"polar_sectors", in.polar_sectors}, {"scale", "pixel/255"},
             {"raster", data::bev_options_to_json(data::BevRasterOptions{})}};  // for raw scans (describe --clouds)
-  rc.dataset = "kitti-bev";
+  rc.dataset = dataset;
   std::string seqs;
   for (const auto& s : sequences) seqs += (seqs.empty() ? "" : ",") + s;
   rc.protocol = "bevplace (positives < 5 m); model selection on the held-out query ranges of " + seqs;
@@ -182,7 +184,7 @@ struct BevTask {
   void run_config(io::RunConfig& rc, const BevFrames& train) const {
     const bool any = !train.images.empty();
     bev_run_config_into(rc, input, bev_head_of<M>::head, train.sequences, any ? train.images[0].width : 151,
-                        any ? train.images[0].height : 151);
+                        any ? train.images[0].height : 151, train.dataset);
   }
   /// Descriptors [N, D] of images (eval mode), e.g. a sequence or a folder of PNGs.
   Tensor<float> describe(const std::vector<data::Image8>& images, index_t batch = 32) {

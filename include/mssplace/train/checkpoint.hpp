@@ -18,6 +18,7 @@
 #include <cstdint>
 #include <algorithm>
 #include <filesystem>
+#include <map>
 #include <string>
 #include <string_view>
 #include <type_traits>
@@ -52,10 +53,11 @@ struct RunPosition {
 
 inline constexpr const char* kTrainStateFormat = "mssplace-train-state-v2";
 
-/// Writes PREFIX.train.safetensors (atomically) then PREFIX.safetensors.
+/// Writes PREFIX.train.safetensors (atomically) then PREFIX.safetensors; `metadata` (the run's
+/// configuration, for one) goes into the weights file, so that it describes itself as best.safetensors does.
 template <class Model, class Opt>
 void save_training_checkpoint(const std::string& prefix, Model& model, Opt& opt, const RunPosition& pos,
-                              std::uint64_t seed) {
+                              std::uint64_t seed, const std::map<std::string, std::string>& metadata = {}) {
   io::SafeTensors s = io::state_dict(model, "model.");
   save_optimizer_state(opt, s);
   const auto packed = pos.pack();
@@ -69,6 +71,7 @@ void save_training_checkpoint(const std::string& prefix, Model& model, Opt& opt,
   s.metadata["seed"] = std::to_string(seed);
   s.save(prefix + ".train.safetensors");
   io::SafeTensors w = io::state_dict(model);
+  for (const auto& [k, v] : metadata) w.metadata[k] = v;
   w.metadata["epoch"] = std::to_string(pos.epoch);
   w.metadata["step"] = std::to_string(pos.step);
   w.metadata["format"] = "mssplace-weights";

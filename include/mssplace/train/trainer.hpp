@@ -260,7 +260,9 @@ class Trainer {
     st.save(path);
   }
   /// PREFIX.train.safetensors (everything resume needs, one atomic file) and PREFIX.safetensors (weights).
-  void save_checkpoint(const std::string& prefix) const { save_training_checkpoint(prefix, model_, opt_, pos_, o_.seed); }
+  void save_checkpoint(const std::string& prefix) const {
+    save_training_checkpoint(prefix, model_, opt_, pos_, o_.seed, o_.metadata);
+  }
 
   /// Restores a run saved by save_checkpoint (between epochs or mid-epoch). With
   /// several ranks only rank 0 reads the file; fit() broadcasts the state, and a
