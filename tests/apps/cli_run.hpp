@@ -18,6 +18,9 @@ struct Run {
   std::string log;  // stdout and stderr together
 };
 
+/// p in double quotes, for a command line.
+inline std::string q(const fs::path& p) { return "\"" + p.string() + "\""; }
+
 /// A scratch folder per test binary run (removed at exit).
 inline const fs::path& scratch() {
   static const struct Dir {

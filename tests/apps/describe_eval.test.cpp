@@ -31,9 +31,8 @@ namespace fs = std::filesystem;
 namespace {
 
 using apps_testing::cli;
+using apps_testing::q;
 using apps_testing::scratch;
-
-std::string q(const fs::path& p) { return "\"" + p.string() + "\""; }
 
 nlohmann::json read_json(const fs::path& p) {
   std::ifstream f(p);

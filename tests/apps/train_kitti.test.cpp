@@ -21,9 +21,8 @@ namespace fs = std::filesystem;
 namespace {
 
 using apps_testing::cli;
+using apps_testing::q;
 using apps_testing::scratch;
-
-std::string q(const fs::path& p) { return "\"" + p.string() + "\""; }
 
 /// <root>/sequences/07 from the shared scans (empty path when they are absent).
 fs::path kitti_fixture(const std::string& name) {
