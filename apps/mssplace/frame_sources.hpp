@@ -5,13 +5,11 @@
 // of every frame / CSV row in order. A flag that contradicts the configuration is refused
 // naming both values; weights without a configuration need --modality.
 #include <algorithm>
-#include <exception>
 #include <filesystem>
 #include <optional>
 #include <string>
 #include <vector>
 
-#include <mssplace/core/parallel.hpp>
 #include <mssplace/data/bev_raster.hpp>
 #include <mssplace/data/cameras.hpp>
 #include <mssplace/data/kitti.hpp>
@@ -120,7 +118,7 @@ inline ScanFiles scan_files(const SourceArgs& a) {
 
 /// Raw scans (--clouds DIR or a KITTI odometry sequence) rasterised to BEV images with the
 /// rasteriser parameters the weights were trained with (config bev.raster; BEVPlace's defaults
-/// when absent), in file order. Parallel over scans; the first error is rethrown.
+/// when absent), in file order (data::rasterise_scans: parallel, an error names the scan).
 inline std::vector<data::Image8> rasterised_clouds(const SourceArgs& a, const io::RunConfig& rc, int w, int h) {
   const data::BevRasterOptions ro = rc.bev.is_object() && rc.bev.contains("raster")
                                         ? data::bev_options_from_json(rc.bev["raster"], rc.source)
@@ -128,21 +126,7 @@ inline std::vector<data::Image8> rasterised_clouds(const SourceArgs& a, const io
   MSSPLACE_CHECK(ro.side() == w && ro.side() == h, ValueError, rc.source, ": the rasteriser gives ", ro.side(), "x",
                  ro.side(), " images but the model was trained on ", w, "x", h);
   const ScanFiles scans = scan_files(a);
-  const auto& files = scans.files;
-  const data::CloudFormat fmt = scans.format;
-  std::vector<data::Image8> out(files.size());
-  std::vector<std::exception_ptr> err(files.size());
-  parallel_for(0, static_cast<std::int64_t>(files.size()), [&](std::int64_t i) {
-    const auto k = static_cast<std::size_t>(i);
-    try {
-      out[k] = data::rasterise_bev(data::read_cloud(files[k], fmt), ro);
-    } catch (...) {
-      err[k] = std::current_exception();
-    }
-  });
-  for (const auto& e : err)
-    if (e) std::rethrow_exception(e);
-  return out;
+  return data::rasterise_scans(scans.files, scans.format, ro);
 }
 
 /// BEV images of the source (kitti-bev sequence or --images folder), checked against the config's size.

@@ -27,6 +27,19 @@ TEST_SUITE("autograd") {
     CHECK_THROWS_WITH_AS(ctx.backward(y), doctest::Contains("does not depend"), Error);
   }
 
+  TEST_CASE("keeps_tape: false only in eval mode with gradients off (where inference-only fusions apply)") {
+    Context<float> ctx(Mode::eval);
+    CHECK(ctx.keeps_tape());  // eval, gradients on: a differentiable forward
+    {
+      NoGradGuard<float> ng(ctx);
+      CHECK_FALSE(ctx.keeps_tape());
+      ctx.set_mode(Mode::train);
+      CHECK(ctx.keeps_tape());  // training without gradients still runs batch statistics on the taped path
+      ctx.set_mode(Mode::eval);
+    }
+    CHECK(ctx.keeps_tape());
+  }
+
   TEST_CASE("an activation off the tape is freed when its last Var dies") {
     Context<float> ctx(Mode::eval);
     NoGradGuard<float> ng(ctx);

@@ -2,6 +2,8 @@
 
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <limits>
 #include <mssplace/data/bev_raster.hpp>
 #include <mssplace/data/cloud_io.hpp>
@@ -161,5 +163,48 @@ TEST_SUITE("data") {
     o = {};
     o.voxel = NAN;
     CHECK_THROWS_AS(data::rasterise_bev(cloud({1, 1, 1}), o), ValueError);
+  }
+
+  TEST_CASE("rasterise_scans: files in order, each as rasterise_bev of its cloud; a bad file is named") {
+    namespace fs = std::filesystem;
+    const fs::path dir = fs::temp_directory_path() / "mssplace_rasterise_scans";
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    auto write = [&](const std::string& name, const std::vector<float>& v) {
+      std::ofstream(dir / name, std::ios::binary).write(reinterpret_cast<const char*>(v.data()),
+                                                        static_cast<std::streamsize>(v.size() * sizeof(float)));
+      return (dir / name).string();
+    };
+    // three NCLT-format (x, y, z float32) clouds with different occupancy
+    std::vector<std::string> files;
+    std::vector<std::vector<float>> clouds;
+    for (int k = 0; k < 3; ++k) {
+      std::vector<float> v;
+      for (int i = 0; i < 40 + 10 * k; ++i) v.insert(v.end(), {0.9f * float(i % 13) - 5, 1.3f * float(i % 7 + k) - 4, 0.5f});
+      clouds.push_back(v);
+      files.push_back(write("c" + std::to_string(k) + ".bin", v));
+    }
+    const auto got = data::rasterise_scans(files, data::CloudFormat::f32_xyz);
+    REQUIRE(got.size() == 3);
+    for (std::size_t k = 0; k < 3; ++k) {
+      CAPTURE(k);
+      const auto want = data::rasterise_bev(cloud(clouds[k]));
+      CHECK(got[k].pixels == want.pixels);
+    }
+    CHECK(got[0].pixels != got[2].pixels);
+    // a truncated file (not a whole number of records) and, after it, a missing one: the first is reported
+    std::vector<float> bad = clouds[1];
+    bad.pop_back();
+    files[1] = write("truncated.bin", bad);
+    files[2] = (dir / "missing.bin").string();
+    try {
+      data::rasterise_scans(files, data::CloudFormat::f32_xyz);
+      FAIL("no error");
+    } catch (const IoError& e) {
+      const std::string m = e.what();
+      CHECK_MESSAGE(m.find("truncated.bin") != std::string::npos, m);
+      CHECK_MESSAGE(m.find("not a multiple") != std::string::npos, m);
+    }
+    fs::remove_all(dir);
   }
 }

@@ -115,8 +115,10 @@ TEST_SUITE("kernels") {
   TEST_CASE("strided gather_phases moves exactly src[S j + k] at every block width") {
     for (int lanes : widths()) {
       CAPTURE(lanes);
+      check_gather<2, 1>(lanes);  // one phase (im2col at stride 2)
       check_gather<2, 2>(lanes);
       check_gather<2, 4>(lanes);
+      check_gather<4, 1>(lanes);
       check_gather<4, 4>(lanes);
       check_gather<4, 6>(lanes);
     }

@@ -7,13 +7,11 @@
 // held-out validation), source_positions, source_fingerprint (what every rank must
 // agree on), has_validation and validate_split (mean Recall@1 over the sequences).
 #include <algorithm>
-#include <exception>
 #include <filesystem>
 #include <string>
 #include <type_traits>
 #include <vector>
 
-#include "mssplace/core/parallel.hpp"
 #include "mssplace/data/bev_raster.hpp"
 #include "mssplace/data/kitti.hpp"
 #include "mssplace/data/kitti_bev.hpp"
@@ -27,7 +25,6 @@ struct BevSplitOptions {
   std::string root;                      ///< kitti-bev root (<root>/<seq>/imgs, pose.txt) or KITTI odometry root
   std::vector<std::string> sequences{"02", "05", "06"};
   std::string dataset = "kitti-bev";     ///< kitti-bev, or kitti: <root>/sequences/<seq>/velodyne/*.bin rasterised
-  data::BevRasterOptions raster{};       ///< kitti: the rasteriser (BEVPlace's generator; stored with the weights)
   bool hold_out_queries = true;          ///< leave each sequence's protocol queries out for validation
   index_t val_stride = 3;                ///< validation uses every k-th frame (speed; 1 = all)
   index_t frame_stride = 2;              ///< train on every k-th frame (1 = all; frames are ~1 m apart)
@@ -54,21 +51,6 @@ struct BevSequenceData {
   std::vector<data::Image8> images;
 };
 
-/// A raw KITTI odometry sequence's scans rasterised to BEV images, in parallel; an error names the scan.
-inline std::vector<data::Image8> rasterise_kitti(const data::KittiSequence& s, const data::BevRasterOptions& ro) {
-  std::vector<data::Image8> out(static_cast<std::size_t>(s.size()));
-  std::vector<std::string> errors(out.size());
-  parallel_for(0, s.size(), [&](index_t i) {
-    try {
-      out[static_cast<std::size_t>(i)] = data::rasterise_bev(data::read_kitti_scan(s.scan_path(i)), ro);
-    } catch (const std::exception& e) {
-      errors[static_cast<std::size_t>(i)] = s.scan_path(i) + ": " + e.what();
-    }
-  }, 4);
-  for (const auto& e : errors) MSSPLACE_CHECK(e.empty(), IoError, e);
-  return out;
-}
-
 /// Every named sequence in c.dataset's layout. All are opened (and checked: directories, pose
 /// and calibration files, one image or scan per pose) before any image is decoded or scan
 /// rasterised, so a broken layout fails before the slow part.
@@ -93,8 +75,13 @@ inline std::vector<BevSequenceData> load_bev_sequences(const BevSplitOptions& c)
       MSSPLACE_CHECK(q.has_scan(i), IoError, q.scan_path(i), ": missing scan (the poses of ", dir, " list ", q.size(),
                      " frames, so scans 000000..", q.size() - 1, " are expected)");
   }
-  for (std::size_t k = 0; k < seqs.size(); ++k)
-    out.push_back({c.sequences[k], data::kitti_positions(seqs[k]), rasterise_kitti(seqs[k], c.raster)});
+  // The rasteriser's defaults: what BevFrames::run_config records as bev.raster for describe --clouds.
+  for (std::size_t k = 0; k < seqs.size(); ++k) {
+    std::vector<std::string> files;
+    for (index_t i = 0; i < seqs[k].size(); ++i) files.push_back(seqs[k].scan_path(i));
+    out.push_back({c.sequences[k], data::kitti_positions(seqs[k]),
+                   data::rasterise_scans(files, data::CloudFormat::f32_xyzr, data::BevRasterOptions{})});
+  }
   return out;
 }
 

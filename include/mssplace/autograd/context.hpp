@@ -132,6 +132,9 @@ class Context {
   Rng& rng() { return rng_; }
   bool grad_enabled() const { return grad_enabled_; }
   void set_grad_enabled(bool on) { grad_enabled_ = on; }
+  /// Whether layers run their taped (training-mode or differentiable) path; false only in eval
+  /// without gradients, where inference-only fusions (BatchNorm folded into the conv) apply.
+  bool keeps_tape() const { return training() || grad_enabled_; }
 
   /// A leaf value; requires_grad asks for its gradient after backward().
   Var<T> input(Tensor<T> value, bool requires_grad = false) {

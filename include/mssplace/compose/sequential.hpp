@@ -152,7 +152,7 @@ Pending<C, X, L> operator>>(Carry<C, X>&& c, L& layer) {
 template <class C, class X, class L, class N>
 auto operator>>(Pending<C, X, L>&& p, N& next) {
   if constexpr (is_relu<N>) {
-    if (p.ctx.training() || p.ctx.grad_enabled()) {
+    if (p.ctx.keeps_tape()) {
       Carry<C, typename N::output_type> fused{p.ctx, p.layer.forward_relu(p.ctx, p.input)};
       { X done = std::move(p.input); }
       return fused;

@@ -23,13 +23,16 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <exception>
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
 #include "mssplace/core/error.hpp"
+#include "mssplace/core/parallel.hpp"
 #include "mssplace/core/tensor.hpp"
+#include "mssplace/data/cloud_io.hpp"
 #include "mssplace/data/image_io.hpp"
 
 namespace mssplace::data {
@@ -204,6 +207,28 @@ inline Image8 rasterise_bev(const Tensor<float>& cloud, const BevRasterOptions& 
     img.pixels[i] = static_cast<std::uint8_t>(
         std::nearbyint(static_cast<double>(count[i] * 10) / static_cast<double>(top * 10) * 255.0));
   return img;
+}
+
+/// Scan files (one cloud format) -> their BEV images, in parallel and in order. An error
+/// names the file: a read error as the reader gives it, a raster error (a non-finite point,
+/// an empty cloud) prefixed with the path. The first failing file in order is reported.
+inline std::vector<Image8> rasterise_scans(const std::vector<std::string>& files, CloudFormat fmt,
+                                           const BevRasterOptions& o = {}) {
+  o.validate();
+  std::vector<Image8> out(files.size());
+  std::vector<std::string> errors(files.size());
+  parallel_for(0, static_cast<std::int64_t>(files.size()), [&](std::int64_t i) {
+    const auto k = static_cast<std::size_t>(i);
+    try {
+      out[k] = rasterise_bev(read_cloud(files[k], fmt), o);
+    } catch (const IoError& e) {
+      errors[k] = e.what();  // the reader's message already names the file
+    } catch (const std::exception& e) {
+      errors[k] = files[k] + ": " + e.what();
+    }
+  }, 4);
+  for (const auto& e : errors) MSSPLACE_CHECK(e.empty(), IoError, e);
+  return out;
 }
 
 }  // namespace mssplace::data

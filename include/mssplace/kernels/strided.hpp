@@ -2,7 +2,7 @@
 // Stride-2 and stride-4 (de)interleaving of float rows, the Winograd transforms'
 // column steps (kernels/winograd.hpp): tile j of a row reads or writes columns
 // m j .. m j + alpha - 1, so a row of tiles is m interleaved phases.
-//   gather_phases:  dst[k][j] = src[S j + k]             (k < K, j < n)
+//   gather_phases:  dst[k][j] = src[S j + k]             (k < K, j < n; K = 1: one phase)
 //   scatter_phases: dst[S j + k] (=, +=) src[k][j] + add  (k < S, j < n)
 //   overlap_add:    tiles of alpha = S + 2 columns added into a row they overlap in by 2
 // A plain loop does this with one scalar load or store per element (GCC cannot
@@ -111,10 +111,11 @@ template <int W, int S, std::size_t... T>
   out = __builtin_shufflevector(prev, cur, (int(T) < S ? W - S + int(T) : W + int(T) - S)...);
 }
 
-/// dst[k][j0 + l] = src[S (j0 + l) + k], l < W, k < K (K <= 2 S); reads src[S j0, S (j0 + W) + (K > S ? S : 0)).
+/// dst[k][j0 + l] = src[S (j0 + l) + k], l < W, k < K (K <= 2 S; K < S: the first K phases only);
+/// reads src[S j0, S (j0 + W) + (K > S ? S : 0)).
 template <int S, int K, int W>
 [[gnu::always_inline]] inline void gather_block(const float* src, index_t j0, float* const* dst) {
-  static_assert((S == 2 || S == 4) && K >= S && K <= 2 * S, "gather_block: stride 2 or 4, S <= K <= 2 S");
+  static_assert((S == 2 || S == 4) && K >= 1 && K <= 2 * S, "gather_block: stride 2 or 4, 1 <= K <= 2 S");
   constexpr auto half = std::make_index_sequence<W / 2>{};
   constexpr auto lanes = std::make_index_sequence<W>{};
   for (int shift = 0; shift < (K > S ? 2 : 1); ++shift) {  // shift 1: phases S..K-1 = phases 0.. of src + S
@@ -270,7 +271,7 @@ void overlap_add(const T* const* src, index_t n, T* dst, index_t len, int lanes 
     for (index_t i = j; i < n; ++i) dst[S * i + b] += src[b][i];
 }
 
-/// dst[k][j] = src[S j + k] for k < K (S <= K <= 2 S), j < n. src is readable up to src_len
+/// dst[k][j] = src[S j + k] for k < K (1 <= K <= 2 S), j < n. src is readable up to src_len
 /// and dst[k] up to room >= n: a block may run past n (computing values nobody reads) where
 /// both allow, else the tail takes the plain loop.
 template <int S, int K, class T>

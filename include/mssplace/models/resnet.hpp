@@ -71,7 +71,7 @@ struct BasicBlock {
 
   /// [N, Cin, H, W] -> [N, Cout, floor((H - 1) / Stride) + 1, floor((W - 1) / Stride) + 1].
   output_type forward(Context<T>& ctx, const input_type& x) {
-    if (!ctx.training() && !ctx.grad_enabled()) return forward_folded(ctx, x);
+    if (!ctx.keeps_tape()) return forward_folded(ctx, x);
     // With a tape: BatchNorm + (shortcut) + ReLU as one op each (ops::batch_norm_relu).
     const Var<T> y = bn1.forward_relu(ctx, conv1.forward(ctx, x));
     if constexpr (has_downsample) {

@@ -19,7 +19,6 @@
 #include "mssplace/autograd/context.hpp"
 #include "mssplace/core/dispatch.hpp"
 #include "mssplace/core/parallel.hpp"
-#include "mssplace/core/scratch.hpp"
 #include "mssplace/kernels/gemm.hpp"
 #include "mssplace/kernels/strided.hpp"
 #include "mssplace/kernels/winograd.hpp"
@@ -45,7 +44,6 @@ struct ConvGeom {
 template <class T>
 void im2col(const T* x, const ConvGeom& g, index_t oy0, index_t oy1, T* col) {
   const index_t H = g.H, W = g.W, Wo = g.Wo, s = g.stride, p = g.pad, Pb = (oy1 - oy0) * Wo;
-  T* odd = s == 2 ? thread_scratch<T, 1>(static_cast<std::size_t>(Wo)) : nullptr;  // stride 2: phase 1, unused
   for (index_t c = 0; c < g.Cin; ++c) {
     const T* xc = x + c * H * W;
     for (index_t i = 0; i < g.kh; ++i) {
@@ -67,13 +65,11 @@ void im2col(const T* x, const ConvGeom& g, index_t oy0, index_t oy1, T* col) {
             std::memcpy(r + ox0, xr + ox0, static_cast<std::size_t>(ox1 - ox0) * sizeof(T));
           } else if (std::is_same_v<T, float> && s == 2 && ox1 > ox0) {
             // Stride 2 by vector shuffles (kernels/strided.hpp; a scalar loop here cost conv1
-            // 3.5% of the image training step): phase 0 is the row, phase 1 goes to scratch.
-            // Only as far as the channel's plane holds both phases; the rest one by one.
+            // 3.5% of the image training step): phase 0 of the row. The blocks read no further
+            // than the channel's plane and may write up to the row's end (zero-filled below).
             const T* src = xr + 2 * ox0;
-            const index_t n = std::min(ox1 - ox0, (xc + H * W - src) / 2);
-            T* dst[2] = {r + ox0, odd};
-            kernels::strided::gather_phases<2, 2>(src, 2 * n, n, dst, n);
-            for (index_t ox = ox0 + n; ox < ox1; ++ox) r[ox] = xr[ox * s];
+            T* dst[1] = {r + ox0};
+            kernels::strided::gather_phases<2, 1>(src, xc + H * W - src, ox1 - ox0, dst, Wo - ox0);
           } else {
             for (index_t ox = ox0; ox < ox1; ++ox) r[ox] = xr[ox * s];
           }

@@ -53,6 +53,20 @@ struct RunPosition {
 
 inline constexpr const char* kTrainStateFormat = "mssplace-train-state-v2";
 
+/// A weights file (PyTorch state-dict names, for describe / eval / infer): the model, the run's
+/// `metadata` (its configuration, for one) and where in the run it was written. Trainer's
+/// best.safetensors and the checkpoint's PREFIX.safetensors are both written by this.
+template <class Model>
+void save_weights_file(const std::string& path, Model& model, const RunPosition& pos,
+                       const std::map<std::string, std::string>& metadata) {
+  io::SafeTensors w = io::state_dict(model);
+  for (const auto& [k, v] : metadata) w.metadata[k] = v;
+  w.metadata["epoch"] = std::to_string(pos.epoch);
+  w.metadata["step"] = std::to_string(pos.step);
+  w.metadata["format"] = "mssplace-weights";
+  w.save(path);
+}
+
 /// Writes PREFIX.train.safetensors (atomically) then PREFIX.safetensors; `metadata` (the run's
 /// configuration, for one) goes into the weights file, so that it describes itself as best.safetensors does.
 template <class Model, class Opt>
@@ -70,12 +84,7 @@ void save_training_checkpoint(const std::string& prefix, Model& model, Opt& opt,
   s.metadata["batch_size"] = std::to_string(pos.batch_size);
   s.metadata["seed"] = std::to_string(seed);
   s.save(prefix + ".train.safetensors");
-  io::SafeTensors w = io::state_dict(model);
-  for (const auto& [k, v] : metadata) w.metadata[k] = v;
-  w.metadata["epoch"] = std::to_string(pos.epoch);
-  w.metadata["step"] = std::to_string(pos.step);
-  w.metadata["format"] = "mssplace-weights";
-  w.save(prefix + ".safetensors");
+  save_weights_file(prefix + ".safetensors", model, pos, metadata);
 }
 
 /// load_state_dict leaves BatchNorm's num_batches_tracked alone (PyTorch stores it as I64, and mssplace's fixed

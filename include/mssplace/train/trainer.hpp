@@ -252,13 +252,7 @@ class Trainer {
 
   double lr_for_epoch(int e) const { return schedule_.lr(e, pos_.base_lr); }
 
-  void save_weights(const std::string& path) const {
-    io::SafeTensors st = io::state_dict(model_);
-    for (const auto& [k, v] : o_.metadata) st.metadata[k] = v;
-    st.metadata["epoch"] = std::to_string(pos_.epoch);
-    st.metadata["format"] = "mssplace-weights";
-    st.save(path);
-  }
+  void save_weights(const std::string& path) const { save_weights_file(path, model_, pos_, o_.metadata); }
   /// PREFIX.train.safetensors (everything resume needs, one atomic file) and PREFIX.safetensors (weights).
   void save_checkpoint(const std::string& prefix) const {
     save_training_checkpoint(prefix, model_, opt_, pos_, o_.seed, o_.metadata);
