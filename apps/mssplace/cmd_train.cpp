@@ -207,6 +207,10 @@ mssplace::cli::Register reg{{"train", "Train one branch (lidar, image, semantic,
                                app.add_option("--point-dropout", b.augment.dropout, "bev: probability of dropping a point (pixel)")->capture_default_str();
                                app.add_option("--frame-stride", b.frame_stride, "bev: train on every k-th frame")->capture_default_str();
                                app.add_option("--val-stride", b.val_stride, "bev: validate on every k-th held-out frame")->capture_default_str();
+                               app.add_option("--holdout-block", b.holdout_block,
+                                              "bev: hold out only every other block of N protocol-query frames per sequence, "
+                                              "the rest train (0 = hold out the whole query range)")
+                                   ->check(CLI::NonNegativeNumber)->capture_default_str();
                                app.add_option("--validate-every", b.validate_every, "bev: validate every k epochs")->capture_default_str();
                                app.add_option("--chunk", a->chunk,
                                               "multi-stage step when a batch (or a rank's slice) exceeds this many samples; "

@@ -36,19 +36,23 @@ BevTrainConfig tiny_run(const std::string& root, const fs::path& out, int epochs
   c.out_dir = out.string();
   return c;
 }
+// The split tests' configuration: sequence 06, every frame trains; false (skipped) without the data.
+bool split_06(BevTrainConfig& c, index_t val_stride) {
+  c.root = testing::shared_data("bevplace_kitti_bev/KITTI");
+  if (c.root.empty()) {
+    MESSAGE("skipped: ../shared/data/bevplace_kitti_bev/KITTI is absent");
+    return false;
+  }
+  c.sequences = {"06"};
+  c.val_stride = val_stride;
+  c.frame_stride = 1;
+  return true;
+}
 }  // namespace
 
 TEST_CASE("bev: held-out split of the training sequences") {
-  const std::string root = testing::shared_data("bevplace_kitti_bev/KITTI");
-  if (root.empty()) {
-    MESSAGE("skipped: ../shared/data/bevplace_kitti_bev/KITTI is absent");
-    return;
-  }
   BevTrainConfig c;
-  c.root = root;
-  c.sequences = {"06"};
-  c.val_stride = 3;
-  c.frame_stride = 1;
+  if (!split_06(c, 3)) return;
   const auto sp = bev_split(c);
   REQUIRE(sp.val.size() == 1);
   CHECK(sp.train.size() == 1101 - 301);
@@ -64,6 +68,27 @@ TEST_CASE("bev: held-out split of the training sequences") {
   CHECK(sp.train.positions[0].northing == doctest::Approx(1e6));
   c.sequences = {"06", "99"};
   CHECK_THROWS_WITH_AS(bev_split(c), doctest::Contains("99: no such sequence directory"), IoError);
+}
+
+TEST_CASE("bev: --holdout-block holds out every other block of the query range, the rest trains") {
+  BevTrainConfig c;
+  if (!split_06(c, 1)) return;
+  c.holdout_block = 100;  // 06's queries 800..1100: 800-899 and 1000-1099 held out, 900-999 and 1100 train
+  const auto sp = bev_split(c);
+  REQUIRE(sp.val.size() == 1);
+  auto held = [](index_t f) { return f >= 800 && f <= 1100 && (f - 800) / 100 % 2 == 0; };
+  CHECK(sp.train.size() == 1101 - 200);
+  for (index_t f : sp.train.frame) CHECK_FALSE(held(f));
+  CHECK(sp.train.holdout_block == 100);
+  const auto& p = sp.val_protocol[0];
+  const auto& v = sp.val[0];
+  CHECK(p.query_last - p.query_first + 1 == 200);
+  for (index_t i = p.query_first; i <= p.query_last; ++i) CHECK(held(v.frame[static_cast<std::size_t>(i)]));
+  CHECK(v.frame[static_cast<std::size_t>(p.db_last)] == 599);
+  // the run configuration says how model selection was done
+  CHECK(bev_run_config(c).protocol.find("every other block of 100") != std::string::npos);
+  c.holdout_block = -1;
+  CHECK_THROWS_WITH_AS(bev_split(c), doctest::Contains("--holdout-block -1"), ValueError);
 }
 
 TEST_CASE("bev: a tiny training run writes weights with the run configuration") {

@@ -21,6 +21,7 @@ struct BevTrainConfig {
   std::string dataset = "kitti-bev";                  ///< kitti-bev (BEV PNGs), or kitti (raw scans, rasterised first)
   std::vector<std::string> sequences{"02", "05", "06"};
   bool hold_out_queries = true;                       ///< leave each sequence's protocol queries out for validation
+  index_t holdout_block = 0;                          ///< > 0: hold out every other block of this many query frames
   index_t val_stride = 3;                             ///< validation uses every k-th frame (speed; 1 = all)
   BevInputOptions input{.pool = 2, .polar_rings = 48, .polar_sectors = 128};  ///< polar: heading-invariant (docs/real-data.md)
   data::BevAugmentOptions augment{};
@@ -48,7 +49,7 @@ struct BevTrainConfig {
 
 inline BevSplitOptions bev_split_options(const BevTrainConfig& c) {
   return {.root = c.root, .sequences = c.sequences, .dataset = c.dataset, .hold_out_queries = c.hold_out_queries,
-          .val_stride = c.val_stride, .frame_stride = c.frame_stride};
+          .holdout_block = c.holdout_block, .val_stride = c.val_stride, .frame_stride = c.frame_stride};
 }
 inline BevSplit bev_split(const BevTrainConfig& c) { return bev_split(bev_split_options(c)); }
 
@@ -62,7 +63,7 @@ struct BevTrainResult {
 /// The configuration stored with BEV weights of this recipe (what the bev task writes; width x height: the frames').
 inline io::RunConfig bev_run_config(const BevTrainConfig& c, int width = 151, int height = 151) {
   io::RunConfig rc;
-  bev_run_config_into(rc, c.input, c.head, c.sequences, width, height, c.dataset);
+  bev_run_config_into(rc, c.input, c.head, c.sequences, width, height, c.dataset, c.hold_out_queries ? c.holdout_block : 0);
   return rc;
 }
 
@@ -75,6 +76,7 @@ inline UnimodalConfig unimodal_config(const BevTrainConfig& c) {
   u.dataset = c.dataset;
   u.sequences = c.sequences;
   u.hold_out_queries = c.hold_out_queries;
+  u.holdout_block = c.holdout_block;
   u.val_stride = c.val_stride;
   u.frame_stride = c.frame_stride;
   u.bev_input = c.input;

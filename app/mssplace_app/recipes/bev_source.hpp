@@ -26,6 +26,7 @@ struct BevSplitOptions {
   std::vector<std::string> sequences{"02", "05", "06"};
   std::string dataset = "kitti-bev";     ///< kitti-bev, or kitti: <root>/sequences/<seq>/velodyne/*.bin rasterised
   bool hold_out_queries = true;          ///< leave each sequence's protocol queries out for validation
+  index_t holdout_block = 0;             ///< > 0: hold out only every other block of this many query frames
   index_t val_stride = 3;                ///< validation uses every k-th frame (speed; 1 = all)
   index_t frame_stride = 2;              ///< train on every k-th frame (1 = all; frames are ~1 m apart)
 };
@@ -88,10 +89,12 @@ inline std::vector<BevSequenceData> load_bev_sequences(const BevSplitOptions& c)
 inline BevSplit bev_split(const BevSplitOptions& c) {
   MSSPLACE_CHECK(!c.sequences.empty(), ValueError, "train bev: no sequences");
   MSSPLACE_CHECK(c.val_stride >= 1 && c.frame_stride >= 1, ValueError, "train bev: strides must be >= 1");
+  MSSPLACE_CHECK(c.holdout_block >= 0, ValueError, "train bev: --holdout-block ", c.holdout_block, " (expected >= 0)");
   std::vector<BevSequenceData> seqs = load_bev_sequences(c);
   BevSplit sp;
   sp.train.sequences = c.sequences;
   sp.train.dataset = c.dataset;
+  sp.train.holdout_block = c.hold_out_queries ? c.holdout_block : 0;
   for (std::size_t k = 0; k < seqs.size(); ++k) {
     auto& seq = seqs[k];
     const index_t size = static_cast<index_t>(seq.images.size());
@@ -109,7 +112,9 @@ inline BevSplit bev_split(const BevSplitOptions& c) {
     eval::FrameProtocol vp = p;
     vp.name = p.name + "-holdout";
     for (index_t i = 0; i < size; ++i) {
-      const bool is_query = hold && i >= p.query_first && i <= p.query_last;
+      // Held out: the query range, or (holdout_block > 0) its even-numbered blocks, the others train.
+      const bool is_query = hold && i >= p.query_first && i <= p.query_last &&
+                            (c.holdout_block <= 0 || (i - p.query_first) / c.holdout_block % 2 == 0);
       Position pos = seq.positions[static_cast<std::size_t>(i)];
       if (!is_query && i % c.frame_stride == 0) {
         sp.train.images.push_back(images[static_cast<std::size_t>(i)]);
@@ -117,7 +122,7 @@ inline BevSplit bev_split(const BevSplitOptions& c) {
         sp.train.sequence.push_back(seq.name);
         sp.train.frame.push_back(i);
       }
-      const bool in_db = i >= p.db_first && i <= p.db_last, in_q = i >= p.query_first && i <= p.query_last;
+      const bool in_db = i >= p.db_first && i <= p.db_last, in_q = is_query;
       if (hold && (in_db || in_q) && i % c.val_stride == 0) {
         if (in_q && first_query) vp.query_first = val.size(), first_query = false;
         if (in_db) vp.db_last = val.size();
@@ -146,7 +151,8 @@ TaskSplits<BevFrames, BevValidation> open_task_splits(std::type_identity<BevFram
   MSSPLACE_CHECK(c.dataset == "kitti-bev" || c.dataset == "kitti", ValueError, "the ", c.modality,
                  " modality trains on --dataset kitti-bev or kitti, not ", c.dataset);
   BevSplit sp = bev_split(BevSplitOptions{.root = c.root, .sequences = c.sequences, .dataset = c.dataset,
-                                          .hold_out_queries = c.hold_out_queries, .val_stride = c.val_stride,
+                                          .hold_out_queries = c.hold_out_queries, .holdout_block = c.holdout_block,
+                                          .val_stride = c.val_stride,
                                           .frame_stride = c.frame_stride});
   return {std::move(sp.train), BevValidation{std::move(sp.val), std::move(sp.val_protocol)}};
 }

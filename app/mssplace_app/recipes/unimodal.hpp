@@ -63,6 +63,7 @@ struct UnimodalConfig {
   // kitti-bev (the bev tasks; recipes/bev.hpp's BevTrainConfig has the bev recipe's defaults)
   std::vector<std::string> sequences{"02", "05", "06"};  ///< the sequences that train and (held out) validate
   bool hold_out_queries = true;                    ///< leave each sequence's protocol queries out for validation
+  index_t holdout_block = 0;                       ///< > 0: hold out every other block of this many query frames
   index_t val_stride = 3, frame_stride = 2;        ///< validate on every k-th held-out frame; train on every k-th frame
   BevInputOptions bev_input{};                     ///< the network's input
   data::BevAugmentOptions bev_augment{};           ///< the train split's augmentations
@@ -206,7 +207,7 @@ std::uint64_t run_hash(const UnimodalConfig& c, const Train& train, const Val& v
   if constexpr (!reads_place_dataset<Tk>) {  // the bev source's own settings
     s += "|d" + c.dataset;
     for (const auto& q : c.sequences) s += "|s" + q;
-    for (double v : {static_cast<double>(c.hold_out_queries), static_cast<double>(c.val_stride),
+    for (double v : {static_cast<double>(c.hold_out_queries), static_cast<double>(c.holdout_block), static_cast<double>(c.val_stride),
                      static_cast<double>(c.frame_stride), static_cast<double>(c.bev_input.pool),
                      static_cast<double>(c.bev_input.polar_rings), static_cast<double>(c.bev_input.polar_sectors),
                      c.bev_augment.rotation_deg, c.bev_augment.shift_px, c.bev_augment.dropout})

@@ -69,6 +69,7 @@ struct BevFrames {
   std::vector<index_t> frame;         ///< per frame: its index in its sequence
   std::vector<std::string> sequences; ///< the sequences these frames were taken from, in order
   std::string dataset = "kitti-bev";  ///< their layout: kitti-bev (BEV PNGs) or kitti (raw scans, rasterised)
+  index_t holdout_block = 0;          ///< train split: > 0 when only every other block of query frames was held out
   index_t size() const { return static_cast<index_t>(images.size()); }
 };
 
@@ -110,7 +111,7 @@ Tensor<float> describe_bev(Model& model, const std::vector<data::Image8>& images
 /// (image size after pooling or polar resampling, pixels / 255, the pool) and where it came from.
 inline void bev_run_config_into(io::RunConfig& rc, const BevInputOptions& in, std::string_view head,
                                 const std::vector<std::string>& sequences, int width = 151, int height = 151,
-                                const std::string& dataset = "kitti-bev") {
+                                const std::string& dataset = "kitti-bev", index_t holdout_block = 0) {
   rc.modality = "bev";
   const bool polar = in.polar();
   rc.image = io::ImageConfig{polar ? in.polar_rings : height / in.pool, polar ? in.polar_sectors : width / in.pool, {0.0}, {1.0}};
@@ -120,7 +121,9 @@ inline void bev_run_config_into(io::RunConfig& rc, const BevInputOptions& in, st
   rc.dataset = dataset;
   std::string seqs;
   for (const auto& s : sequences) seqs += (seqs.empty() ? "" : ",") + s;
-  rc.protocol = "bevplace (positives < 5 m); model selection on the held-out query ranges of " + seqs;
+  rc.protocol = "bevplace (positives < 5 m); model selection on the held-out query " +
+                (holdout_block > 0 ? "frames (every other block of " + std::to_string(holdout_block) + ")" : std::string("ranges")) +
+                " of " + seqs;
   rc.extra = {{"head", std::string(head)}, {"sequences", sequences}};
 }
 
@@ -184,7 +187,7 @@ struct BevTask {
   void run_config(io::RunConfig& rc, const BevFrames& train) const {
     const bool any = !train.images.empty();
     bev_run_config_into(rc, input, bev_head_of<M>::head, train.sequences, any ? train.images[0].width : 151,
-                        any ? train.images[0].height : 151, train.dataset);
+                        any ? train.images[0].height : 151, train.dataset, train.holdout_block);
   }
   /// Descriptors [N, D] of images (eval mode), e.g. a sequence or a folder of PNGs.
   Tensor<float> describe(const std::vector<data::Image8>& images, index_t batch = 32) {
