@@ -165,7 +165,7 @@ TEST_SUITE("data") {
     CHECK_THROWS_AS(data::rasterise_bev(cloud({1, 1, 1}), o), ValueError);
   }
 
-  TEST_CASE("rasterise_scans: files in order, each as rasterise_bev of its cloud; a bad file is named") {
+  TEST_CASE("rasterise_scans: files in order, each as rasterise_bev of its cloud, and a bad file is named") {
     namespace fs = std::filesystem;
     const fs::path dir = fs::temp_directory_path() / "mssplace_rasterise_scans";
     fs::remove_all(dir);
