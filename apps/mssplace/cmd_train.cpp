@@ -202,6 +202,9 @@ mssplace::cli::Register reg{{"train", "Train one branch (lidar, image, semantic,
                                app.add_option("--pool", b.input.pool, "bev: average pool x pool pixel blocks first")->capture_default_str();
                                app.add_option("--polar-rings", b.input.polar_rings, "bev: polar input rings (0 = Cartesian, then --pool)")->capture_default_str();
                                app.add_option("--polar-sectors", b.input.polar_sectors, "bev: polar input sectors")->capture_default_str();
+                               app.add_option("--rotations", b.input.rotations,
+                                              "bev: run the trunk over 1, 2 or 4 turns of the (Cartesian) input and keep the maximum")
+                                   ->check(CLI::IsMember({1, 2, 4}))->capture_default_str();
                                app.add_option("--rotation", b.augment.rotation_deg, "bev: random rotation +- degrees")->capture_default_str();
                                app.add_option("--shift", b.augment.shift_px, "bev: random shift +- pixels")->capture_default_str();
                                app.add_option("--point-dropout", b.augment.dropout, "bev: probability of dropping a point (pixel)")->capture_default_str();

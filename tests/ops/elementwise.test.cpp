@@ -4,6 +4,7 @@
 #include <mssplace/ops/elementwise.hpp>
 #include <mssplace/ops/linear.hpp>
 
+#include "ops/dense_golden.hpp"
 #include "support/testing.hpp"
 
 using namespace mssplace;
@@ -39,6 +40,23 @@ TEST_SUITE("ops") {
     check([](const V& v) { return ops::sum<double>({v[0], v[1], v[0]}); });
     check([](const V& v) { return ops::mean_all(ops::mul(v[0], v[0])); });
     check([](const V& v) { return ops::sum_all(v[1]); });
+    check([](const V& v) { return ops::maximum<double>({v[0], v[1]}); });
+    check([](const V& v) { return ops::maximum<double>({ops::scale(v[1], -1.0), v[0], v[1]}); });
+  }
+  TEST_CASE("maximum of a list: the first maximum takes the gradient, golden against torch.stack(..).max(0)") {
+    Context<float> ctx(Mode::train);
+    auto a = ctx.input(Tensor<float>::from({4}, {1, 5, 2, 7}), true);
+    auto b = ctx.input(Tensor<float>::from({4}, {3, 5, 0, 8}), true);
+    auto m = ops::maximum<float>({a, b});
+    CHECK(m.value().to_vector() == std::vector<float>{3, 5, 2, 8});
+    ctx.backward(ops::sum_all(ops::mul(m, ctx.input(Tensor<float>::from({4}, {1, 2, 3, 4})))));
+    CHECK(a.grad().to_vector() == std::vector<float>{0, 2, 3, 0});  // the tie at 5 goes to a, the first
+    CHECK(b.grad().to_vector() == std::vector<float>{1, 0, 0, 4});
+    CHECK(ops::maximum<float>({a}).value().to_vector() == a.value().to_vector());
+    CHECK_THROWS_AS(ops::maximum<float>({}), ShapeError);
+    CHECK_THROWS_AS(ops::maximum<float>({a, ctx.input(Tensor<float>({2, 2}))}), ShapeError);
+    using testing::FloatVars;
+    testing::check_dense_golden("maximum_3", 3, [](const FloatVars& x, const FloatVars&) { return FloatVars{ops::maximum(x)}; });
   }
   TEST_CASE("matmul and linear gradients") {
     using V = std::vector<Var<double>>;

@@ -95,6 +95,31 @@ TEST_SUITE("ops") {
                               {random_tensor({8, 64, 70}, 7)}, o);
   }
 
+  TEST_CASE("rot90 turns the last two dims counter-clockwise, with gradients and torch.rot90 golden") {
+    Context<float> ctx;
+    // [[1 2 3], [4 5 6]] turned once: [[3 6], [2 5], [1 4]]
+    auto x = ctx.input(Tensor<float>::from({1, 2, 3}, {1, 2, 3, 4, 5, 6}));
+    CHECK(ops::rot90(x, 1).shape() == Shape{1, 3, 2});
+    CHECK(ops::rot90(x, 1).value().to_vector() == std::vector<float>{3, 6, 2, 5, 1, 4});
+    CHECK(ops::rot90(x, 2).value().to_vector() == std::vector<float>{6, 5, 4, 3, 2, 1});
+    CHECK(ops::rot90(x, 3).value().to_vector() == std::vector<float>{4, 1, 5, 2, 6, 3});
+    CHECK(ops::rot90(x, -1).value().to_vector() == ops::rot90(x, 3).value().to_vector());
+    CHECK(ops::rot90(x, 4).value().to_vector() == x.value().to_vector());
+    CHECK(ops::rot90(ops::rot90(x, 1), -1).value().to_vector() == x.value().to_vector());
+    CHECK_THROWS_AS(ops::rot90(ctx.input(Tensor<float>({5})), 1), ShapeError);
+    for (int k : {1, 2, 3, -1, 6}) {
+      CAPTURE(k);
+      testing::expect_gradcheck([k](const V& v) { return ops::rot90(v[0], k); }, {random_tensor({2, 3, 4, 5}, 11)});
+    }
+    GradcheckOptions o;  // the parallel path (>= 2^15 elements)
+    o.max_elems = 200;
+    testing::expect_gradcheck([](const V& v) { return ops::rot90(v[0], 1); }, {random_tensor({4, 16, 24, 24}, 12)}, o);
+    using testing::FloatVars;
+    testing::check_dense_golden("rot90_1", 1, [](const FloatVars& v, const FloatVars&) { return FloatVars{ops::rot90(v[0], 1)}; });
+    testing::check_dense_golden("rot90_2", 1, [](const FloatVars& v, const FloatVars&) { return FloatVars{ops::rot90(v[0], 2)}; });
+    testing::check_dense_golden("rot90_m1", 1, [](const FloatVars& v, const FloatVars&) { return FloatVars{ops::rot90(v[0], -1)}; });
+  }
+
   TEST_CASE("shape ops match PyTorch (float32 golden)") {
     using testing::FloatVars;
     testing::check_dense_golden("concat_1", 2,

@@ -3,6 +3,7 @@
 // checkpoint carries the run configuration, and that configuration read back.
 #include <doctest/doctest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <mssplace/core/parallel.hpp>
 #include <mssplace/io/state_dict.hpp>
@@ -37,12 +38,15 @@ BevTrainConfig tiny_run(const std::string& root, const fs::path& out, int epochs
   return c;
 }
 // The split tests' configuration: sequence 06, every frame trains; false (skipped) without the data.
+// The real sequences' root, or "" (and the skip message) when ../shared/data is absent.
+std::string kitti_bev_root() {
+  std::string root = testing::shared_data("bevplace_kitti_bev/KITTI");
+  if (root.empty()) MESSAGE("skipped: ../shared/data/bevplace_kitti_bev/KITTI is absent");
+  return root;
+}
 bool split_06(BevTrainConfig& c, index_t val_stride) {
-  c.root = testing::shared_data("bevplace_kitti_bev/KITTI");
-  if (c.root.empty()) {
-    MESSAGE("skipped: ../shared/data/bevplace_kitti_bev/KITTI is absent");
-    return false;
-  }
+  c.root = kitti_bev_root();
+  if (c.root.empty()) return false;
   c.sequences = {"06"};
   c.val_stride = val_stride;
   c.frame_stride = 1;
@@ -92,11 +96,8 @@ TEST_CASE("bev: --holdout-block holds out every other block of the query range, 
 }
 
 TEST_CASE("bev: a tiny training run writes weights with the run configuration") {
-  const std::string root = testing::shared_data("bevplace_kitti_bev/KITTI");
-  if (root.empty()) {
-    MESSAGE("skipped: ../shared/data/bevplace_kitti_bev/KITTI is absent");
-    return;
-  }
+  const std::string root = kitti_bev_root();
+  if (root.empty()) return;
   const fs::path out = fs::temp_directory_path() / ("mssplace_bev_" + std::to_string(::getpid()));
   const BevTrainConfig c = tiny_run(root, out, 1, 1);
   const auto r = train_bev(c);
@@ -122,11 +123,8 @@ TEST_CASE("bev: a tiny training run writes weights with the run configuration") 
 }
 
 TEST_CASE("bev: a run resumed from last continues bit for bit like the uninterrupted one") {
-  const std::string root = testing::shared_data("bevplace_kitti_bev/KITTI");
-  if (root.empty()) {
-    MESSAGE("skipped: ../shared/data/bevplace_kitti_bev/KITTI is absent");
-    return;
-  }
+  const std::string root = kitti_bev_root();
+  if (root.empty()) return;
   const fs::path dir = fs::temp_directory_path() / ("mssplace_bev_resume_" + std::to_string(::getpid()));
   ThreadsGuard one_thread(1);  // OpenMP reductions add in thread order: bitwise comparisons need one thread
   auto run = [&](const fs::path& out, int epochs, const std::string& resume) {
@@ -157,4 +155,46 @@ TEST_CASE("bev: a run resumed from last continues bit for bit like the uninterru
   CHECK(weights(dir / "again" / "last.safetensors") == weights(dir / "full" / "last.safetensors"));
   CHECK(again.history[1].loss == full.history[1].loss);
   fs::remove_all(dir);
+}
+
+TEST_CASE("bev: --rotations trains the Cartesian trunk over turns, the weights carry it, polar turns are refused") {
+  const std::string root = kitti_bev_root();
+  if (root.empty()) return;
+  const fs::path out = fs::temp_directory_path() / ("mssplace_bev_rot_" + std::to_string(::getpid()));
+  BevTrainConfig c = tiny_run(root, out, 1, 1);
+  c.input = {.pool = 8, .polar_rings = 0, .polar_sectors = 0, .rotations = 4};  // 18 x 18, four quarter turns
+  const auto r = train_bev(c);
+  const auto st = io::SafeTensors::load(r.best_weights);
+  const auto rc = io::RunConfig::read(st);
+  REQUIRE(rc.has_value());
+  const BevInputOptions in = bev_input_options(*rc);
+  CHECK(in.rotations == 4);
+  CHECK(in.pool == 8);
+  CHECK(rc->image->height == 18);
+  Rng rng(0);
+  BevTask<BevModel<float>> task(in, rng);
+  CHECK(task.model.backbone.rotations == 4);
+  io::load_state_dict(task.model, st);  // the same keys as a plain trunk
+  // Exactly invariant to quarter turns of the network's input (up to float rounding).
+  Context<float> ctx(Mode::eval);
+  const auto x = ctx.input(bev_batch(std::vector<data::Image8>{data::Image8(151, 151, 1)}, {0}, in));
+  auto img = Tensor<float>::empty({1, 1, 18, 18});
+  Rng px(5);
+  for (index_t i = 0; i < img.numel(); ++i) img.data()[i] = static_cast<float>(px.uniform());
+  const auto d = task.model.forward(ctx, ctx.input(img)).value();
+  const auto d1 = task.model.forward(ctx, ops::rot90(ctx.input(img), 1)).value();
+  CHECK(x.shape() == Shape{1, 1, 18, 18});
+  float worst = 0;
+  for (index_t i = 0; i < d.numel(); ++i) worst = std::max(worst, std::abs(d1.data()[i] - d.data()[i]));
+  CHECK(worst < 1e-5f);  // unit-norm descriptors of 256 values
+  // weights written before --rotations have no such key: one turn
+  io::RunConfig old = *rc;
+  old.bev.erase("rotations");
+  CHECK(bev_input_options(old).rotations == 1);
+  BevInputOptions polar{.pool = 1, .polar_rings = 48, .polar_sectors = 128, .rotations = 2};
+  CHECK_THROWS_WITH_AS(bev_model_options<BevModel<float>>(polar), doctest::Contains("--polar-rings 0"), ValueError);
+  polar.polar_rings = 0;
+  polar.rotations = 3;
+  CHECK_THROWS_WITH_AS(bev_model_options<BevModel<float>>(polar), doctest::Contains("1, 2 or 4"), ValueError);
+  fs::remove_all(out);
 }

@@ -1,4 +1,4 @@
-"""Golden values for the dense ops (activation, softmax, gem, shape, layer_norm, bmm, reduce).
+"""Golden values for the dense ops (activation, softmax, gem, shape, layer_norm, bmm, reduce, rot90, maximum).
 
 Run with /usr/bin/python3 (Debian's torch 1.13):
     /usr/bin/python3 tools/golden/dense_ops.py tests/golden/dense_ops.safetensors
@@ -101,6 +101,12 @@ case("bmm", [uni((3, 4, 5)), uni((3, 5, 6))], torch.bmm)
 case("sum_1", [uni((3, 4, 5))], lambda x: x.sum(1))
 case("mean_last", [uni((3, 4, 5))], lambda x: x.mean(-1))
 case("mean_0", [uni((3, 4, 5))], lambda x: x.mean(0))
+
+# quarter turns of the last two dims, and the elementwise maximum of a list (compose/rotation_max.hpp)
+case("rot90_1", [uni((2, 3, 4, 5))], lambda x: torch.rot90(x, 1, (-2, -1)))
+case("rot90_2", [uni((3, 4, 5))], lambda x: torch.rot90(x, 2, (-2, -1)))
+case("rot90_m1", [uni((2, 2, 5, 5))], lambda x: torch.rot90(x, -1, (-2, -1)))
+case("maximum_3", [uni((2, 3, 4)), uni((2, 3, 4)), uni((2, 3, 4))], lambda a, b, c: torch.stack([a, b, c]).max(0).values)
 
 st.save(sys.argv[1] if len(sys.argv) > 1 else "tests/golden/dense_ops.safetensors", out,
         {"generator": "tools/golden/dense_ops.py", "torch": torch.__version__})

@@ -43,7 +43,7 @@ def run(name, module, x, train=True):
     for k, v in state.items():
         out[f"{name}:p:{k}"] = v.double() if v.dtype == torch.int64 else v
     for k, p in module.named_parameters():
-        out[f"{name}:g:{k}"] = p.grad.detach()
+        out[f"{name}:g:{k}"] = p.grad.detach().clone()  # a later run of the same module adds to .grad
     for k, b in module.named_buffers():
         out[f"{name}:b:{k}"] = b.detach().double()
 
@@ -155,6 +155,30 @@ block = BasicBlock(4, 8, stride=2, downsample=nn.Sequential(nn.Conv2d(4, 8, 1, s
                                                             nn.BatchNorm2d(8)))
 run("basic_block", randomize(block), rand(2, 4, 6, 5))
 meta["keys:basic_block"] = "\n".join(block.state_dict().keys())
+
+
+
+class RotationMaxBlock(BasicBlock):
+    """RotationMax<DownBlock> (compose/rotation_max.hpp): the block over R quarter-turn steps of the
+    input as one batch (batch-norm statistics over all), each output turned back, the maximum."""
+
+    def __init__(self, rotations, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.rotations = rotations
+
+    def forward(self, x):
+        s, B = 4 // self.rotations, x.shape[0]
+        y = super().forward(torch.cat([torch.rot90(x, r * s, (-2, -1)) for r in range(self.rotations)], 0))
+        back = [torch.rot90(y[r * B:(r + 1) * B], -r * s, (-2, -1)) for r in range(self.rotations)]
+        return torch.stack(back).max(0).values
+
+
+for R, shape in ((4, (2, 2, 7, 7)), (2, (2, 2, 6, 5))):
+    rm = RotationMaxBlock(R, 2, 4, stride=2, downsample=nn.Sequential(nn.Conv2d(2, 4, 1, stride=2, bias=False),
+                                                                      nn.BatchNorm2d(4)))
+    run(f"rotation_max_{R}", randomize(rm), rand(*shape))
+    rm.zero_grad(set_to_none=True)  # the eval case's gradients alone
+    run(f"rotation_max_{R}_eval", rm, rand(*shape), train=False)
 
 r18 = torchvision.models.resnet18()
 stem = nn.Sequential(OrderedDict([("conv1", r18.conv1), ("bn1", r18.bn1), ("relu", r18.relu),

@@ -47,10 +47,6 @@ struct BevTrainConfig {
   Collective* collective = nullptr;                   ///< data-parallel ranks (nullptr: one process)
 };
 
-inline BevSplitOptions bev_split_options(const BevTrainConfig& c) {
-  return {.root = c.root, .sequences = c.sequences, .dataset = c.dataset, .hold_out_queries = c.hold_out_queries,
-          .holdout_block = c.holdout_block, .val_stride = c.val_stride, .frame_stride = c.frame_stride};
-}
 inline BevSplit bev_split(const BevTrainConfig& c) { return bev_split(bev_split_options(c)); }
 
 struct BevTrainResult {
@@ -63,7 +59,7 @@ struct BevTrainResult {
 /// The configuration stored with BEV weights of this recipe (what the bev task writes; width x height: the frames').
 inline io::RunConfig bev_run_config(const BevTrainConfig& c, int width = 151, int height = 151) {
   io::RunConfig rc;
-  bev_run_config_into(rc, c.input, c.head, c.sequences, width, height, c.dataset, c.hold_out_queries ? c.holdout_block : 0);
+  bev_run_config_into(rc, c.input, c.head, c.sequences, width, height, c.dataset, bev_split_options(c).recorded_holdout_block());
   return rc;
 }
 

@@ -29,7 +29,16 @@ struct BevSplitOptions {
   index_t holdout_block = 0;             ///< > 0: hold out only every other block of this many query frames
   index_t val_stride = 3;                ///< validation uses every k-th frame (speed; 1 = all)
   index_t frame_stride = 2;              ///< train on every k-th frame (1 = all; frames are ~1 m apart)
+  /// The block the train split records (BevFrames::holdout_block): 0 when nothing is held out.
+  index_t recorded_holdout_block() const { return hold_out_queries ? holdout_block : 0; }
 };
+
+/// The split options of a recipe configuration (BevTrainConfig, UnimodalConfig: the same field names).
+template <class Config>
+BevSplitOptions bev_split_options(const Config& c) {
+  return {.root = c.root, .sequences = c.sequences, .dataset = c.dataset, .hold_out_queries = c.hold_out_queries,
+          .holdout_block = c.holdout_block, .val_stride = c.val_stride, .frame_stride = c.frame_stride};
+}
 
 /// The held-out validation: per sequence with a protocol, its frames and the protocol over them.
 struct BevValidation {
@@ -94,7 +103,7 @@ inline BevSplit bev_split(const BevSplitOptions& c) {
   BevSplit sp;
   sp.train.sequences = c.sequences;
   sp.train.dataset = c.dataset;
-  sp.train.holdout_block = c.hold_out_queries ? c.holdout_block : 0;
+  sp.train.holdout_block = c.recorded_holdout_block();
   for (std::size_t k = 0; k < seqs.size(); ++k) {
     auto& seq = seqs[k];
     const index_t size = static_cast<index_t>(seq.images.size());
@@ -122,9 +131,9 @@ inline BevSplit bev_split(const BevSplitOptions& c) {
         sp.train.sequence.push_back(seq.name);
         sp.train.frame.push_back(i);
       }
-      const bool in_db = i >= p.db_first && i <= p.db_last, in_q = is_query;
-      if (hold && (in_db || in_q) && i % c.val_stride == 0) {
-        if (in_q && first_query) vp.query_first = val.size(), first_query = false;
+      const bool in_db = i >= p.db_first && i <= p.db_last;
+      if (hold && (in_db || is_query) && i % c.val_stride == 0) {
+        if (is_query && first_query) vp.query_first = val.size(), first_query = false;
         if (in_db) vp.db_last = val.size();
         vp.query_last = val.size();
         val.images.push_back(images[static_cast<std::size_t>(i)]);
@@ -150,10 +159,7 @@ template <class Config>
 TaskSplits<BevFrames, BevValidation> open_task_splits(std::type_identity<BevFrames>, const Config& c) {
   MSSPLACE_CHECK(c.dataset == "kitti-bev" || c.dataset == "kitti", ValueError, "the ", c.modality,
                  " modality trains on --dataset kitti-bev or kitti, not ", c.dataset);
-  BevSplit sp = bev_split(BevSplitOptions{.root = c.root, .sequences = c.sequences, .dataset = c.dataset,
-                                          .hold_out_queries = c.hold_out_queries, .holdout_block = c.holdout_block,
-                                          .val_stride = c.val_stride,
-                                          .frame_stride = c.frame_stride});
+  BevSplit sp = bev_split(bev_split_options(c));
   return {std::move(sp.train), BevValidation{std::move(sp.val), std::move(sp.val_protocol)}};
 }
 

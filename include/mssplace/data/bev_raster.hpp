@@ -211,23 +211,29 @@ inline Image8 rasterise_bev(const Tensor<float>& cloud, const BevRasterOptions& 
 
 /// Scan files (one cloud format) -> their BEV images, in parallel and in order. An error
 /// names the file: a read error as the reader gives it, a raster error (a non-finite point,
-/// an empty cloud) prefixed with the path. The first failing file in order is reported.
+/// an empty cloud) prefixed with the path and of its own type (ValueError, ShapeError). The first
+/// failing file in order is reported.
 inline std::vector<Image8> rasterise_scans(const std::vector<std::string>& files, CloudFormat fmt,
                                            const BevRasterOptions& o = {}) {
   o.validate();
   std::vector<Image8> out(files.size());
-  std::vector<std::string> errors(files.size());
+  std::vector<std::exception_ptr> errors(files.size());
   parallel_for(0, static_cast<std::int64_t>(files.size()), [&](std::int64_t i) {
     const auto k = static_cast<std::size_t>(i);
     try {
       out[k] = rasterise_bev(read_cloud(files[k], fmt), o);
-    } catch (const IoError& e) {
-      errors[k] = e.what();  // the reader's message already names the file
+    } catch (const IoError&) {
+      errors[k] = std::current_exception();  // the reader's message already names the file
+    } catch (const ShapeError& e) {  // the others keep their type and gain the file's name
+      errors[k] = std::make_exception_ptr(ShapeError(files[k] + ": " + e.what()));
+    } catch (const ValueError& e) {
+      errors[k] = std::make_exception_ptr(ValueError(files[k] + ": " + e.what()));
     } catch (const std::exception& e) {
-      errors[k] = files[k] + ": " + e.what();
+      errors[k] = std::make_exception_ptr(Error(files[k] + ": " + e.what()));
     }
   }, 4);
-  for (const auto& e : errors) MSSPLACE_CHECK(e.empty(), IoError, e);
+  for (const auto& e : errors)
+    if (e) std::rethrow_exception(e);
   return out;
 }
 

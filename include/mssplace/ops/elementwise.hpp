@@ -1,8 +1,9 @@
 #pragma once
-// Elementwise ops on same-shape tensors: add, sub, mul, scale, sum of a list,
+// Elementwise ops on same-shape tensors: add, sub, mul, scale, sum and maximum of a list,
 // and full reductions (sum_all, mean_all). Shapes must match exactly (no
 // implicit broadcasting: a shape mistake is an error, not a silent broadcast).
 #include <algorithm>
+#include <memory>
 #include <vector>
 
 #include "mssplace/autograd/context.hpp"
@@ -101,6 +102,38 @@ Var<T> sum(const std::vector<Var<T>>& xs) {
   for (std::size_t i = 1; i < xs.size(); ++i) out.array() += xs[i].value().array();
   return ctx.record_n("sum", std::move(out), xs, [xs](Context<T>& c, const Tensor<T>& g) {
     for (const auto& x : xs) c.grad_add(x, g);
+  });
+}
+
+/// Elementwise maximum of a non-empty list of same-shape values (torch.stack(xs).max(0).values).
+/// Backward: each element's gradient goes to the first input holding the maximum, dx_k += g where
+/// argmax = k (like torch.max(dim)'s indices; a tie between real-valued features is measure-zero).
+template <class T>
+Var<T> maximum(const std::vector<Var<T>>& xs) {
+  MSSPLACE_CHECK(!xs.empty(), ShapeError, "maximum: empty list");
+  MSSPLACE_CHECK(xs.size() <= 255, ShapeError, "maximum: at most 255 inputs, got ", xs.size());
+  for (const auto& x : xs) detail::same_shape("maximum", xs[0], x);
+  auto& ctx = xs[0].context();
+  Tensor<T> out = xs[0].value().clone();
+  const index_t n = out.numel();
+  auto arg = std::make_shared<std::vector<unsigned char>>(static_cast<std::size_t>(n), 0);
+  T* o = out.data();
+  for (std::size_t k = 1; k < xs.size(); ++k) {
+    const T* x = xs[k].value().data();
+    for (index_t i = 0; i < n; ++i)
+      if (x[i] > o[i]) {
+        o[i] = x[i];
+        (*arg)[static_cast<std::size_t>(i)] = static_cast<unsigned char>(k);
+      }
+  }
+  return ctx.record_n("maximum", std::move(out), xs, [xs, arg, n](Context<T>& c, const Tensor<T>& g) {
+    for (std::size_t k = 0; k < xs.size(); ++k)
+      if (auto* gx = c.grad_sink(xs[k])) {
+        T* d = gx->data();
+        const T* gp = g.data();
+        for (index_t i = 0; i < n; ++i)
+          if ((*arg)[static_cast<std::size_t>(i)] == k) d[i] += gp[i];
+      }
   });
 }
 

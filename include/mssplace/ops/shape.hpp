@@ -1,5 +1,6 @@
 #pragma once
-// Shape ops: concat, stack, split, reshape, flatten, transpose (any two dims).
+// Shape ops: concat, stack, split, reshape, flatten, transpose (any two dims),
+// rot90 (quarter turns of the last two dims).
 // All take dims in PyTorch style (negative counts from the end) and copy data
 // except reshape/flatten, which return views sharing the input's storage.
 // Also home of detail::wrap_dim / detail::AxisSplit, used by softmax and reduce.
@@ -245,6 +246,48 @@ Var<T> transpose(const Var<T>& x, int d0, int d1) {
   kernel(x.value().data(), out.data(), false);
   return ctx.record("transpose", std::move(out), {x}, [x, kernel](Context<T>& c, const Tensor<T>& g) {
     if (auto* gx = c.grad_sink(x)) kernel(g.data(), gx->data(), true);
+  });
+}
+
+namespace detail {
+/// dst (planes x H' x W', the turned layout) = or += src (planes x H x W) turned by k quarter turns
+/// counter-clockwise (torch.rot90(x, k, (-2, -1))): out[i, j] = x[j, W-1-i] (k = 1),
+/// x[H-1-i, W-1-j] (k = 2), x[H-1-j, i] (k = 3).
+template <class T>
+void turn_planes(const T* src, T* dst, index_t planes, index_t H, index_t W, int k, bool accumulate) {
+  const index_t Ho = (k % 2) ? W : H, Wo = (k % 2) ? H : W, n = H * W;
+  parallel_for_isa(0, planes, [&](index_t p) {
+    const T* x = src + p * n;
+    T* y = dst + p * n;
+    for (index_t i = 0; i < Ho; ++i)
+      for (index_t j = 0; j < Wo; ++j) {
+        const index_t at = k == 0 ? i * W + j : k == 1 ? j * W + (W - 1 - i) : k == 2 ? (H - 1 - i) * W + (W - 1 - j)
+                                                                                      : (H - 1 - j) * W + i;
+        if (accumulate)
+          y[i * Wo + j] += x[at];
+        else
+          y[i * Wo + j] = x[at];
+      }
+  }, n * planes >= (1 << 15) ? 2 : planes + 1);
+}
+}  // namespace detail
+
+/// Turns the last two dims (H, W) by k quarter turns counter-clockwise, as torch.rot90(x, k, (-2, -1));
+/// any k (negative turns clockwise); odd k gives [..., W, H].
+/// Backward: a turn is a permutation whose inverse is the turn by -k, so dx += rot90(g, -k).
+template <class T>
+Var<T> rot90(const Var<T>& x, int k) {
+  const Shape& s = x.shape();
+  MSSPLACE_CHECK(s.rank() >= 2, ShapeError, "rot90: input has shape ", s.str(), ", expected at least 2 dims");
+  const int q = ((k % 4) + 4) % 4;
+  const index_t H = s[s.rank() - 2], W = s[s.rank() - 1], planes = H * W > 0 ? s.numel() / (H * W) : 0;
+  Shape os = s;
+  if (q % 2) std::swap(os[os.rank() - 2], os[os.rank() - 1]);
+  Tensor<T> out = Tensor<T>::empty(os);
+  detail::turn_planes(x.value().data(), out.data(), planes, H, W, q, false);
+  return x.context().record("rot90", std::move(out), {x}, [x, q, planes, H, W](Context<T>& c, const Tensor<T>& g) {
+    // g is x turned by q: turning it by 4 - q (its own H, W swapped when q is odd) gives x's layout.
+    if (auto* gx = c.grad_sink(x)) detail::turn_planes(g.data(), gx->data(), planes, q % 2 ? W : H, q % 2 ? H : W, (4 - q) % 4, true);
   });
 }
 

@@ -4,9 +4,10 @@
 // frames in memory (`using Source = BevFrames`) instead of a PlaceDataset; they are
 // registered in BuiltinTasks as "bev" (GeM head) and "bev-netvlad", and the recipe
 // opens their held-out validation split (app/mssplace_app/recipes/bev_source.hpp):
-//   model     BevModel = ImageBranch<ResNet18FPN<1, 256>, GeM, Add>: the semantic branch's
-//             trunk and head on one-channel BEV images (any trunk/head: BevBranch<Backbone, Head>),
-//             or BevNetVladModel (--head netvlad)
+//   model     BevModel = ImageBranch<RotationMax<ResNet18FPN<1, 256>>, GeM, Add>: the semantic
+//             branch's trunk and head on one-channel BEV images (any trunk/head: BevBranch<Backbone,
+//             Head>), or BevNetVladModel (--head netvlad); --rotations R runs the trunk over R turns
+//             of the input and keeps the maximum (compose/rotation_max.hpp; R = 1: the trunk alone)
 //   load      a frame's image, with the BEV augmentations (data/augment_bev.hpp) on the train split,
 //             as the batch's images["bev"] [B, 1, H, W]
 //   input     pixels / 255, optionally averaged over pool x pool blocks (data::bev_to_tensor),
@@ -17,6 +18,7 @@
 #include <string_view>
 #include <vector>
 
+#include "mssplace/compose/rotation_max.hpp"
 #include "mssplace/core/geo.hpp"
 #include "mssplace/data/augment_bev.hpp"
 #include "mssplace/data/bev_raster.hpp"
@@ -35,19 +37,42 @@ namespace mssplace {
 template <class Backbone, class Head>
 using BevBranch = ImageBranch<Backbone, Head, Add<scalar_of_t<Backbone>>>;
 
-/// The default BEV model: ResNet18 (conv1..layer3) + lateral 1x1 256 + GeM on one channel.
+/// The BEV trunk: ResNet18 (conv1..layer3) + lateral 1x1 256 on one channel, over 1, 2 or 4 turns of
+/// the input (Options::rotations; the state-dict keys are the plain trunk's).
 template <class T = float>
-struct BevModel : ImageBranch<ResNet18FPN<1, 256, T>, GeM<T>, Add<T>> {
-  using ImageBranch<ResNet18FPN<1, 256, T>, GeM<T>, Add<T>>::ImageBranch;
+using BevTrunk = RotationMax<ResNet18FPN<1, 256, T>>;
+
+/// The default BEV model: BevTrunk + GeM.
+template <class T = float>
+struct BevModel : ImageBranch<BevTrunk<T>, GeM<T>, Add<T>> {
+  using ImageBranch<BevTrunk<T>, GeM<T>, Add<T>>::ImageBranch;
   static constexpr index_t dim = 256;
 };
 
 /// The same trunk with a NetVLAD head (32 clusters, OPR's projection back to 256).
 template <class T = float>
-struct BevNetVladModel : ImageBranch<ResNet18FPN<1, 256, T>, NetVLAD<256, 32, T>, Add<T>> {
-  using ImageBranch<ResNet18FPN<1, 256, T>, NetVLAD<256, 32, T>, Add<T>>::ImageBranch;
+struct BevNetVladModel : ImageBranch<BevTrunk<T>, NetVLAD<256, 32, T>, Add<T>> {
+  using ImageBranch<BevTrunk<T>, NetVLAD<256, 32, T>, Add<T>>::ImageBranch;
   static constexpr index_t dim = 256;
 };
+
+/// The model options for BEV input options: the trunk's rotations (a BevBranch whose backbone has no
+/// `rotations` option accepts only rotations = 1). ValueError for turns of a polar input, which are
+/// not turns of the scene (a polar image turns by shifting its sectors).
+template <class M>
+typename M::Options bev_model_options(const BevInputOptions& in) {
+  MSSPLACE_CHECK(in.rotations == 1 || in.rotations == 2 || in.rotations == 4, ValueError,
+                 "bev: --rotations must be 1, 2 or 4, got ", in.rotations);
+  MSSPLACE_CHECK(in.rotations == 1 || !in.polar(), ValueError, "bev: --rotations ", in.rotations,
+                 " turns a Cartesian image; the polar input (--polar-rings ", in.polar_rings,
+                 ") already turns with the heading: use --polar-rings 0 with --rotations, or --rotations 1");
+  typename M::Options o{};
+  if constexpr (requires { o.backbone.rotations; })
+    o.backbone.rotations = in.rotations;
+  else
+    MSSPLACE_CHECK(in.rotations == 1, ValueError, "bev: this model's backbone takes no rotations (got ", in.rotations, ")");
+  return o;
+}
 
 /// The --head name and the task name of a BEV model (specialise it for another BevBranch).
 template <class M>
@@ -116,7 +141,7 @@ inline void bev_run_config_into(io::RunConfig& rc, const BevInputOptions& in, st
   const bool polar = in.polar();
   rc.image = io::ImageConfig{polar ? in.polar_rings : height / in.pool, polar ? in.polar_sectors : width / in.pool, {0.0}, {1.0}};
   rc.bev = {{"source", dataset == "kitti" ? "kitti-velodyne-rasterised" : "bevplace-density-png"}, {"width", width}, {"height", height}, {"pool", in.pool},
-            {"polar_rings", in.polar_rings}, {"polar_sectors", in.polar_sectors}, {"scale", "pixel/255"},
+            {"polar_rings", in.polar_rings}, {"polar_sectors", in.polar_sectors}, {"rotations", in.rotations}, {"scale", "pixel/255"},
             {"raster", data::bev_options_to_json(data::BevRasterOptions{})}};  // for raw scans (describe --clouds)
   rc.dataset = dataset;
   std::string seqs;
@@ -137,7 +162,9 @@ inline BevInputOptions bev_input_options(const io::RunConfig& rc) {
                    ": mssplace.config key 'bev.pool' must be a positive integer, got ", rc.bev["pool"].dump());
     in.pool = rc.bev["pool"].get<int>();
   }
-  for (auto [key, field] : {std::pair{"polar_rings", &in.polar_rings}, std::pair{"polar_sectors", &in.polar_sectors}})
+  // rotations: absent in weights written before --rotations (they are R = 1)
+  for (auto [key, field] : {std::pair{"polar_rings", &in.polar_rings}, std::pair{"polar_sectors", &in.polar_sectors},
+                            std::pair{"rotations", &in.rotations}})
     if (rc.bev.is_object() && rc.bev.contains(key)) {
       MSSPLACE_CHECK(rc.bev[key].is_number_integer() && rc.bev[key].get<int>() >= 0, IoError, rc.source,
                      ": mssplace.config key 'bev.", key, "' must be a non-negative integer, got ", rc.bev[key].dump());
@@ -165,8 +192,8 @@ struct BevTask {
   Model model;
   BevInputOptions input;
   data::BevAugmentOptions augment{};
-  BevTask(const TaskSettings& s, Rng& init) : model(init), input(s.bev_input), augment(s.bev_augment) {}
-  BevTask(const BevInputOptions& in, Rng& init) : model(init), input(in) {}
+  BevTask(const TaskSettings& s, Rng& init) : model(init, bev_model_options<M>(s.bev_input)), input(s.bev_input), augment(s.bev_augment) {}
+  BevTask(const BevInputOptions& in, Rng& init) : model(init, bev_model_options<M>(in)), input(in) {}
 
   /// Frame `row` as images["bev"] [1, H, W] (augmented on the train split).
   data::PlaceSample load(const BevFrames& f, index_t row, Rng& rng, bool aug) const {

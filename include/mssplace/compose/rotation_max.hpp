@@ -1,0 +1,67 @@
+#pragma once
+// RotationMax<Backbone>: a shared backbone over R turns of the input, each output turned
+// back, and the elementwise maximum over the turns (BEVPlace's rotation-equivariant
+// module, Luo et al. ICCV 2023, with exact quarter turns instead of resampled angles):
+//   y(x) = max_r rot(f(rot(x, r s)), -r s),   s = 4 / R quarter turns, R in {1, 2, 4}
+// y(rot(x, s)) = rot(y(x), s) holds exactly whatever f is (the turns form a group of order
+// R), so any orderless head (GeM, NetVLAD) gives a descriptor that is exactly invariant
+// to turning the input by 360 / R degrees; the maximum makes each local feature the
+// strongest response over the R orientations. The R copies run as one batch of R x B
+// (one pass through the backbone, batch-norm statistics over all of them). R = 1 is the
+// backbone itself (bitwise: no op is added). R = 4 needs square inputs.
+// Names: the backbone's parameters sit at RotationMax's own level (the turns add none),
+// so a RotationMax model has the plain backbone's state-dict keys.
+#include <type_traits>
+#include <vector>
+
+#include "mssplace/compose/checks.hpp"
+#include "mssplace/contracts/layer.hpp"
+#include "mssplace/ops/elementwise.hpp"
+#include "mssplace/ops/shape.hpp"
+
+namespace mssplace {
+
+template <class Backbone>
+struct RotationMax : detail::channel_info<in_channels_of<Backbone>(), out_channels_of<Backbone>()> {
+  static_assert(Layer<Backbone>, "RotationMax: Backbone is not a Layer (needs input_type, output_type and forward)");
+  using scalar_type = scalar_of_t<Backbone>;
+  using T = scalar_type;
+  static_assert(std::is_same_v<typename Backbone::input_type, Var<T>> && std::is_same_v<typename Backbone::output_type, Var<T>>,
+                "RotationMax: the backbone must map Var [B, C, H, W] to Var [B, C', h, w] (a dense image backbone)");
+  using input_type = Var<T>;
+  using output_type = Var<T>;
+
+  struct Options {
+    int rotations = 1;  ///< R: 1 (the backbone alone), 2 (0 and 180 degrees) or 4 (quarter turns)
+    options_of_t<Backbone> backbone{};
+  };
+
+  explicit RotationMax(Rng& rng, const Options& o = {}) : rotations(o.rotations), backbone(make_layer<Backbone>(rng, o.backbone)) {
+    MSSPLACE_CHECK(rotations == 1 || rotations == 2 || rotations == 4, ValueError, "RotationMax: rotations must be 1, 2 or 4, got ",
+                   rotations);
+  }
+
+  output_type forward(Context<T>& ctx, const input_type& x) {
+    if (rotations == 1) return backbone.forward(ctx, x);
+    MSSPLACE_CHECK(x.shape().rank() == 4, ShapeError, "RotationMax: input has shape ", x.shape().str(), ", expected [B, C, H, W]");
+    MSSPLACE_CHECK(rotations == 2 || x.dim(2) == x.dim(3), ShapeError, "RotationMax: ", rotations,
+                   " rotations need a square input, got ", x.shape().str(), " (use rotations = 2, or square images)");
+    const int step = 4 / rotations;
+    std::vector<Var<T>> turned{x};
+    for (int r = 1; r < rotations; ++r) turned.push_back(ops::rot90(x, r * step));
+    const Var<T> y = backbone.forward(ctx, ops::concat(turned, 0));
+    std::vector<Var<T>> back = ops::split(y, std::vector<index_t>(static_cast<std::size_t>(rotations), x.dim(0)), 0);
+    for (int r = 1; r < rotations; ++r) back[static_cast<std::size_t>(r)] = ops::rot90(back[static_cast<std::size_t>(r)], -r * step);
+    return ops::maximum(back);
+  }
+
+  template <class V>
+  void visit_parameters(V& v) {
+    mssplace::visit_parameters(backbone, v);
+  }
+
+  int rotations;
+  Backbone backbone;
+};
+
+}  // namespace mssplace
