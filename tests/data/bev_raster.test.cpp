@@ -205,6 +205,15 @@ TEST_SUITE("data") {
       CHECK_MESSAGE(m.find("truncated.bin") != std::string::npos, m);
       CHECK_MESSAGE(m.find("not a multiple") != std::string::npos, m);
     }
+    // what rasterise_bev would refuse (a non-finite point, no points) the reader refuses first, naming the file
+    std::vector<float> with_nan = clouds[0];
+    with_nan[4] = NAN;
+    files = {write("ok.bin", clouds[0]), write("nan.bin", with_nan)};
+    CHECK_THROWS_WITH_AS(data::rasterise_scans(files, data::CloudFormat::f32_xyz),
+                         doctest::Contains("nan.bin: point 1 has a non-finite value"), IoError);
+    files = {write("empty.bin", {})};
+    CHECK_THROWS_WITH_AS(data::rasterise_scans(files, data::CloudFormat::f32_xyz),
+                         doctest::Contains("empty.bin: empty point-cloud file"), IoError);
     fs::remove_all(dir);
   }
 }

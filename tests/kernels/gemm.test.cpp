@@ -18,8 +18,9 @@ struct Case {
   index_t M, N, K;
 };
 // Register-tile edges (12 rows, 32 columns), 16-wide transpose edges, K-blocks
-// of 384 (K = 900 has three), A blocks of 240 rows (M = 500, 600), all four
-// transposes, and the Winograd conv's shapes.
+// of 384 (K = 900 has three), A blocks of 240 rows (M = 500, 600), one block of
+// 264 rows where a whole pack has two (M = 256: gemm_packed below compares the
+// bits), all four transposes, and the Winograd conv's shapes.
 const std::vector<Case> cases{
     {false, false, 64, 256, 64}, {false, true, 64, 64, 256}, {true, false, 64, 256, 64},  {false, false, 37, 53, 401},
     {true, true, 29, 70, 33},    {false, true, 13, 17, 900}, {true, false, 5, 3, 2},      {false, false, 1, 1, 1},

@@ -98,7 +98,7 @@ TEST_SUITE("kernels") {
     }
   }
 
-  TEST_CASE("Winograd backward assigns a fresh dx: every element written, none read") {
+  TEST_CASE("Winograd backward assigns a fresh dx and a fresh dU: every element written, none read") {
     Knobs k;
     const Cfg cfgs[] = {{2, 3, 9, 11, 2, 1, false}, {1, 2, 10, 7, 3, 0, false}, {2, 2, 8, 6, 2, 2, false},
                         {1, 2, 5, 70, 2, 1, false}};
@@ -124,6 +124,16 @@ TEST_SUITE("kernels") {
           for (index_t i = 0; i < x.numel(); ++i) {
             CAPTURE(i);
             REQUIRE(assigned[i] == added[i]);
+          }
+          // dU the same way (the first tile block's GEMMs assign it, later blocks add)
+          Tensor<double> dU_added = Tensor<double>::full(U.shape(), 0.0);
+          Tensor<double> dU_assigned = Tensor<double>::full(U.shape(), std::nan(""));
+          kernels::winograd::backward(x.data(), dy.data(), U.data(), g, index_t{0}, c.n, dU_added.data(), static_cast<double*>(nullptr));
+          kernels::winograd::backward(x.data(), dy.data(), U.data(), g, index_t{0}, c.n, dU_assigned.data(), static_cast<double*>(nullptr),
+                                      false, true);
+          for (index_t i = 0; i < U.numel(); ++i) {
+            CAPTURE(i);
+            REQUIRE(dU_assigned[i] == dU_added[i]);
           }
         }
   }

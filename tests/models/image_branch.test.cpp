@@ -4,6 +4,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <mssplace/autograd/gradcheck.hpp>
+#include <mssplace/compose/rotation_max.hpp>
 #include <mssplace/fusion/concat.hpp>
 #include <mssplace/fusion/gem_fusion.hpp>
 #include <mssplace/io/state_dict.hpp>
@@ -18,6 +19,13 @@ using namespace mssplace;
 
 namespace {
 using testing::hashed_weights;
+/// What tools/convert_checkpoint.py writes for torchvision weights: the trunk's keys only.
+io::SafeTensors trunk_only(const io::SafeTensors& full) {
+  io::SafeTensors trunk;
+  for (const auto& [k, e] : full.tensors)
+    if (k.rfind("backbone.resnet_fe.", 0) == 0) trunk.tensors[k] = e;
+  return trunk;
+}
 std::vector<std::string> case_keys(const io::SafeTensors& g, const std::string& c, const std::string& prefix) {
   std::vector<std::string> keys;
   for (const auto& [k, e] : g.tensors)
@@ -131,10 +139,7 @@ TEST_SUITE("models") {
   TEST_CASE("trunk initialisation from a converted torchvision file, strict errors name the keys") {
     auto g = testing::golden("image_branch");
     auto full = hashed_weights(g, "image");
-    // what tools/convert_checkpoint.py writes for torchvision weights: the trunk only
-    io::SafeTensors trunk;
-    for (const auto& [k, e] : full.tensors)
-      if (k.rfind("backbone.resnet_fe.", 0) == 0) trunk.tensors[k] = e;
+    io::SafeTensors trunk = trunk_only(full);
     trunk.put("backbone.resnet_fe.7.0.conv1.weight", Tensor<float>(Shape{512, 256, 3, 3}));  // a stray layer4 key
     Rng rng(4);
     ImageModel<float> model(rng);
@@ -163,6 +168,22 @@ TEST_SUITE("models") {
             std::string::npos);
       CHECK(m.find("unexpected keys: backbone.resnet_fe.7.0.conv1.weight") != std::string::npos);
     }
+  }
+
+  TEST_CASE("load_trunk looks through a RotationMax backbone (its keys are the plain trunk's)") {
+    auto g = testing::golden("image_branch");
+    auto full = hashed_weights(g, "semantic");
+    const io::SafeTensors trunk = trunk_only(full);
+    Rng rng(8);
+    ImageBranch<RotationMax<ResNet18FPN<1, 256, float>>, GeM<float>, Add<float>> turned(rng, {.backbone = {.rotations = 4}});
+    const float lateral0 = turned.backbone.backbone.lateral.weight.value[0];
+    turned.load_trunk(trunk);
+    auto& fe = turned.backbone.backbone.resnet_fe;
+    CHECK(fe.conv1().weight.value.to_vector() == full.get<float>("backbone.resnet_fe.0.weight").to_vector());
+    CHECK(fe.template get<1>().running_var.value.to_vector() == full.get<float>("backbone.resnet_fe.1.running_var").to_vector());
+    CHECK(turned.backbone.backbone.lateral.weight.value[0] == lateral0);  // untouched
+    // a 3-channel trunk is refused with the key named, as for the plain branch
+    CHECK_THROWS_WITH_AS(turned.load_trunk(trunk_only(hashed_weights(g, "image"))), doctest::Contains("backbone.resnet_fe.0.weight has shape [64, 3, 7, 7]"), IoError);
   }
 
   TEST_CASE("the converter's output for torchvision resnet18 initialises the trunk") {

@@ -177,13 +177,13 @@ TEST_CASE("bev: --rotations trains the Cartesian trunk over turns, the weights c
   io::load_state_dict(task.model, st);  // the same keys as a plain trunk
   // Exactly invariant to quarter turns of the network's input (up to float rounding).
   Context<float> ctx(Mode::eval);
-  const auto x = ctx.input(bev_batch(std::vector<data::Image8>{data::Image8(151, 151, 1)}, {0}, in));
-  auto img = Tensor<float>::empty({1, 1, 18, 18});
+  data::Image8 bev(151, 151, 1);  // random pixels through the task's own input path (8 x 8 pooling)
   Rng px(5);
-  for (index_t i = 0; i < img.numel(); ++i) img.data()[i] = static_cast<float>(px.uniform());
-  const auto d = task.model.forward(ctx, ctx.input(img)).value();
-  const auto d1 = task.model.forward(ctx, ops::rot90(ctx.input(img), 1)).value();
+  for (auto& p : bev.pixels) p = static_cast<std::uint8_t>(px.uniform() * 255);
+  const auto x = ctx.input(bev_batch(std::vector<data::Image8>{bev}, {0}, in));
   CHECK(x.shape() == Shape{1, 1, 18, 18});
+  const auto d = task.model.forward(ctx, x).value();
+  const auto d1 = task.model.forward(ctx, ops::rot90(x, 1)).value();
   float worst = 0;
   for (index_t i = 0; i < d.numel(); ++i) worst = std::max(worst, std::abs(d1.data()[i] - d.data()[i]));
   CHECK(worst < 1e-5f);  // unit-norm descriptors of 256 values

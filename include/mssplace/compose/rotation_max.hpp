@@ -60,6 +60,10 @@ struct RotationMax : detail::channel_info<in_channels_of<Backbone>(), out_channe
     mssplace::visit_parameters(backbone, v);
   }
 
+  /// A transparent wrapper: the backbone's keys are this layer's keys, so code that looks
+  /// for a named part of the backbone (ImageBranch::load_trunk) looks through inner().
+  Backbone& inner() { return backbone; }
+
   int rotations;
   Backbone backbone;
 };

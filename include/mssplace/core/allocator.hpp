@@ -6,8 +6,10 @@
 // step, a step allocates nothing from the OS. Blocks are 64-byte aligned.
 #include <cstddef>
 #include <cstdlib>
+#include <memory>
 #include <mutex>
 #include <new>
+#include <type_traits>
 #include <vector>
 
 namespace mssplace {
@@ -106,5 +108,17 @@ class BufferPool {
   std::size_t cached_bytes_ = 0;
   std::size_t limit_bytes_ = std::size_t{8} << 30;
 };
+
+/// An uninitialised array of n T (trivial T) from the global pool, given back to it when the
+/// last owner goes: for op buffers other than tensors (max pooling's argmax indices) that would
+/// otherwise be page-faulted in again every step.
+template <class T>
+std::shared_ptr<T[]> pooled_array(std::size_t n) {
+  static_assert(std::is_trivially_default_constructible_v<T> && std::is_trivially_destructible_v<T>,
+                "pooled_array: T must be a trivial type (its elements are neither constructed nor destroyed)");
+  const std::size_t bytes = n * sizeof(T);
+  T* p = static_cast<T*>(BufferPool::global().allocate(bytes));
+  return std::shared_ptr<T[]>(p, [bytes](T* q) { BufferPool::global().deallocate(q, bytes); });
+}
 
 }  // namespace mssplace

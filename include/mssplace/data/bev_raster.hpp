@@ -210,9 +210,9 @@ inline Image8 rasterise_bev(const Tensor<float>& cloud, const BevRasterOptions& 
 }
 
 /// Scan files (one cloud format) -> their BEV images, in parallel and in order. An error
-/// names the file: a read error as the reader gives it, a raster error (a non-finite point,
-/// an empty cloud) prefixed with the path and of its own type (ValueError, ShapeError). The first
-/// failing file in order is reported.
+/// names the file: read_cloud's IoError (a truncated, empty or missing file, a non-finite
+/// value). What it returns passes rasterise_bev's own checks ([N, 3 | 4], not empty, finite),
+/// so the reader's errors are the only ones. The first failing file in order is reported.
 inline std::vector<Image8> rasterise_scans(const std::vector<std::string>& files, CloudFormat fmt,
                                            const BevRasterOptions& o = {}) {
   o.validate();
@@ -222,14 +222,8 @@ inline std::vector<Image8> rasterise_scans(const std::vector<std::string>& files
     const auto k = static_cast<std::size_t>(i);
     try {
       out[k] = rasterise_bev(read_cloud(files[k], fmt), o);
-    } catch (const IoError&) {
-      errors[k] = std::current_exception();  // the reader's message already names the file
-    } catch (const ShapeError& e) {  // the others keep their type and gain the file's name
-      errors[k] = std::make_exception_ptr(ShapeError(files[k] + ": " + e.what()));
-    } catch (const ValueError& e) {
-      errors[k] = std::make_exception_ptr(ValueError(files[k] + ": " + e.what()));
-    } catch (const std::exception& e) {
-      errors[k] = std::make_exception_ptr(Error(files[k] + ": " + e.what()));
+    } catch (...) {
+      errors[k] = std::current_exception();  // kept as thrown: the reader's message names the file
     }
   }, 4);
   for (const auto& e : errors)

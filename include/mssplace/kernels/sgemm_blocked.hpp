@@ -49,7 +49,13 @@ void blocked_sgemm(bool ta, bool tb, index_t M, index_t N, index_t K, float alph
       for (index_t j = 0; j < N; ++j) C[i * ldc + j] = beta == 0.0f ? 0.0f : beta * C[i * ldc + j];
     return;
   }
-  const index_t mc = std::min(MC, (M + MR - 1) / MR * MR), kcmax = std::min(K, KC);
+  // Row blocks of MC, except that an op(A) of up to 1.5 MC rows packed here is one block: then
+  // each B strip is packed once instead of once per row block (the Winograd weight gradient at
+  // 256 channels packed its B twice, the second time for 16 rows). Bits are unchanged: every
+  // C element sums the same K-blocks in the same order. A whole pack keeps MC blocks.
+  const index_t Mpad = (M + MR - 1) / MR * MR;
+  const index_t MCb = !packed_a && Mpad <= MC + MC / 2 ? Mpad : MC;  // 405 KB of A at 256 rows: still in L2
+  const index_t mc = std::min(MCb, Mpad), kcmax = std::min(K, KC);
   // Full strips of a row-major B are read in place, unpacked (the same values in the same
   // order: bit for bit what packing gives), when its rows start on 64-byte lines an odd
   // number of lines apart: such a stride spreads the strip's rows over every L1 set, where
@@ -62,8 +68,8 @@ void blocked_sgemm(bool ta, bool tb, index_t M, index_t N, index_t K, float alph
   for (index_t k0 = 0; k0 < K; k0 += KC) {
     const index_t kc = std::min(KC, K - k0);
     const float b = k0 == 0 ? beta : 1.0f;  // later K-blocks accumulate onto the first's result
-    for (index_t m0 = 0; m0 < M; m0 += MC) {
-      const index_t mb = std::min(MC, M - m0);
+    for (index_t m0 = 0; m0 < M; m0 += MCb) {
+      const index_t mb = std::min(MCb, M - m0);
       const float* Ab = Ap;
       if (packed_a)
         Ab = packed_a + packed_a_offset<Kernel>(M, K, k0, m0);

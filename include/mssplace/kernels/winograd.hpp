@@ -427,15 +427,17 @@ void forward_m(const T* x, const T* U, const T* bias, const Geom& g, index_t n0,
 
 template <int m, class T>
 void backward_m(const T* x, const T* dy, const T* U, const Geom& g, index_t n0, index_t n1, T* dU, T* dx,
-                bool dx_fresh) {
+                bool dx_fresh, bool dU_fresh) {
   const WeightOperands<T> ut(U, g, true, dx && several_blocks(g, n0, n1));
+  bool assign_dU = dU_fresh;  // the first tile block's GEMMs assign dU (beta 0: not read), later ones add
   for_tile_blocks<T>(g, n0, n1, [&](index_t r0, index_t r1, index_t T1, T* V, T* M, index_t ld) {
     grad_transform<m>(dy, g, r0, r1, 0, g.O, M, ld);
     if (dU) {
       input_transform<m>(x, g, r0, r1, 0, g.C, V, ld);
       for (index_t xi = 0; xi < g.a2(); ++xi)
-        gemm<T>(false, true, g.O, g.C, T1, T(1), M + xi * g.O * ld, ld, V + xi * g.C * ld, ld, T(1),
+        gemm<T>(false, true, g.O, g.C, T1, T(1), M + xi * g.O * ld, ld, V + xi * g.C * ld, ld, assign_dU ? T(0) : T(1),
                 dU + xi * g.O * g.C, g.C);
+      assign_dU = false;
     }
     if (dx) {
       for (index_t xi = 0; xi < g.a2(); ++xi) ut.multiply(xi, T1, M + xi * g.O * ld, ld, V + xi * g.C * ld);
@@ -460,12 +462,14 @@ template <class T>
 void forward(const T* x, const T* U, const T* bias, const Geom& g, index_t n0, index_t n1, T* y) {
   g.m == 4 ? forward_m<4>(x, U, bias, g, n0, n1, y) : forward_m<2>(x, U, bias, g, n0, n1, y);
 }
-/// Backward over images [n0, n1): dU += sum_t Mdy V^T (when dU), dx += adjoint (when dx);
-/// dx_fresh: dx of these images is uninitialised and gets the adjoint assigned (no zero-fill).
+/// Backward over images [n0, n1) (n1 > n0): dU += sum_t Mdy V^T (when dU), dx += adjoint (when dx);
+/// dx_fresh: dx of these images is uninitialised and gets the adjoint assigned (no zero-fill);
+/// dU_fresh: likewise dU gets the sum assigned.
 template <class T>
 void backward(const T* x, const T* dy, const T* U, const Geom& g, index_t n0, index_t n1, T* dU, T* dx,
-              bool dx_fresh = false) {
-  g.m == 4 ? backward_m<4>(x, dy, U, g, n0, n1, dU, dx, dx_fresh) : backward_m<2>(x, dy, U, g, n0, n1, dU, dx, dx_fresh);
+              bool dx_fresh = false, bool dU_fresh = false) {
+  g.m == 4 ? backward_m<4>(x, dy, U, g, n0, n1, dU, dx, dx_fresh, dU_fresh)
+           : backward_m<2>(x, dy, U, g, n0, n1, dU, dx, dx_fresh, dU_fresh);
 }
 
 }  // namespace mssplace::kernels::winograd

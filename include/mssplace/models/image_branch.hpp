@@ -93,10 +93,23 @@ auto ImageBranch<Backbone, Head, CameraFusion>::forward(Context<T>& ctx, const V
   return forward(ctx, input_type{x});
 }
 
+namespace detail {
+/// The layer that holds a backbone's keys: transparent wrappers (inner(), e.g. RotationMax)
+/// add no key level, so their inner layer's named parts have the wrapper's names.
+template <class L>
+auto& keyed_layer(L& l) {
+  if constexpr (requires { l.inner(); })
+    return keyed_layer(l.inner());
+  else
+    return l;
+}
+}  // namespace detail
+
 template <class Backbone, class Head, class CameraFusion>
 void ImageBranch<Backbone, Head, CameraFusion>::load_trunk(const io::SafeTensors& st) {
-  if constexpr (requires { backbone.resnet_fe; })
-    io::load_state_dict(backbone.resnet_fe, st, {.prefix = "backbone.resnet_fe.", .allow_unexpected = true});
+  auto& keyed = detail::keyed_layer(backbone);
+  if constexpr (requires { keyed.resnet_fe; })
+    io::load_state_dict(keyed.resnet_fe, st, {.prefix = "backbone.resnet_fe.", .allow_unexpected = true});
   else
     io::load_state_dict(backbone, st, {.prefix = "backbone.", .allow_unexpected = true});
 }

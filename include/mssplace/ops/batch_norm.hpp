@@ -8,7 +8,10 @@
 //   y = (x - mu) / sqrt(var + eps) * weight[c] + bias[c].
 // [N, C] (also the sparse engine's feature matrices) runs row by row, vectorised over
 // channels, with the train statistics in one pass (E[x^2] - mu^2 in double); [N, C, H, W]
-// takes them in one pass too, over x shifted by a value of each channel.
+// takes them in one pass too, over x shifted by a value of each channel, and runs one task
+// per channel: statistics then normalisation (forward), sums then dx (backward), so the
+// second pass reads the channel from L2. Either way the sums are taken in a fixed order:
+// results do not depend on the thread count.
 // batch_norm_relu(x, ..., residual) = relu(batch_norm(x) + residual) in one op (ResNet's
 // conv-bn-relu and conv-bn-add-relu when training; inference folds BN into the conv instead,
 // ops/conv2d_fused.hpp).
@@ -51,20 +54,9 @@ void shifted_sums(const T* x, index_t n, T K, double* a) {
   a[1] += static_cast<double>(d.square().sum());
 }
 
-/// [N, C, S] with S > 1: per-channel sums acc[2c], acc[2c+1] += f(c, offset, len) over
-/// every contiguous run of channel c. f(c, off, len, double* acc2). Deterministic.
-template <class F>
-std::vector<double> bn_reduce(const BnGeom& g, F&& f) {
-  std::vector<double> acc(static_cast<std::size_t>(2 * g.C), 0.0);
-  parallel_for_isa(0, g.C, [&](index_t c) {
-    for (index_t n = 0; n < g.N; ++n) f(c, (n * g.C + c) * g.S, g.S, &acc[static_cast<std::size_t>(2 * c)]);
-  });
-  return acc;
-}
-
 /// [N, C] (S = 1): channel runs have length 1, so the kernels go row by row instead
 /// (vectorised over channels). f(row, double* s, double* q) adds row's terms to the
-/// per-channel sums s[c], q[c]; returns them as acc[2c], acc[2c+1] like bn_reduce.
+/// per-channel sums s[c], q[c]; returns them as acc[2c], acc[2c+1].
 /// One block of rows per thread, partials combined in thread order: deterministic.
 template <class F>
 std::vector<double> bn_row_reduce(const BnGeom& g, F&& f) {
@@ -91,12 +83,6 @@ void bn_row_apply(const BnGeom& g, F&& f) {
   }, 2048);
 }
 
-/// [N, C, S] with S > 1: runs f(c, offset, len) over every contiguous run of every channel, in parallel.
-template <class F>
-void bn_apply(const BnGeom& g, F&& f) {
-  parallel_for_isa(0, g.N * g.C, [&](index_t nc) { f(nc % g.C, nc * g.S, g.S); });
-}
-
 /// out = g where y > 0, else 0 (ReLU's backward from its output). Both loads unconditional,
 /// so the loop vectorises to a compare and a blend.
 template <class T>
@@ -107,40 +93,50 @@ void relu_gate(const T* __restrict y, const T* __restrict g, T* __restrict out, 
   }
 }
 
-/// Per-channel mean and inverse std (double) of x: the batch's in training (updating the
-/// running buffers), else the running buffers'.
+/// Channel c's mean and inverse std from its sums s1 = sum (x - K), s2 = sum (x - K)^2 over M
+/// values (var = E[d^2] - E[d]^2), and the running buffers' update.
 template <class T>
-void bn_statistics(const T* xp, const BnGeom& g, bool train, Tensor<T>& running_mean, Tensor<T>& running_var,
-                   const BatchNormOptions& o, std::vector<double>& mean, std::vector<double>& istd) {
-  const index_t C = g.C, M = g.N * g.S;
+void bn_channel_stats(index_t c, double K, double s1, double s2, index_t M, Tensor<T>& running_mean,
+                      Tensor<T>& running_var, const BatchNormOptions& o, double& mean, double& istd) {
+  const double d1 = s1 / double(M), m = o.momentum;
+  mean = K + d1;
+  const double var = std::max(0.0, s2 / double(M) - d1 * d1);
+  istd = 1.0 / std::sqrt(var + o.eps);
+  running_mean[c] = static_cast<T>((1 - m) * double(running_mean[c]) + m * mean);
+  running_var[c] = static_cast<T>((1 - m) * double(running_var[c]) + m * var * double(M) / double(M - 1));
+}
+
+/// Channel c's mean and inverse std from the running buffers (eval).
+template <class T>
+void bn_running_stats(index_t c, const Tensor<T>& running_mean, const Tensor<T>& running_var, const BatchNormOptions& o,
+                      double& mean, double& istd) {
+  mean = double(running_mean[c]);
+  istd = 1.0 / std::sqrt(double(running_var[c]) + o.eps);
+}
+
+/// [N, C]: per-channel mean and inverse std (double) of x: the batch's in training (one pass,
+/// var = E[x^2] - mean^2 in double; updating the running buffers), else the running buffers'.
+template <class T>
+void bn_row_statistics(const T* xp, const BnGeom& g, bool train, Tensor<T>& running_mean, Tensor<T>& running_var,
+                       const BatchNormOptions& o, std::vector<double>& mean, std::vector<double>& istd) {
+  const index_t C = g.C;
   mean.assign(static_cast<std::size_t>(C), 0.0);
   istd.assign(static_cast<std::size_t>(C), 0.0);
   if (!train) {
-    for (index_t c = 0; c < C; ++c) {
-      mean[static_cast<std::size_t>(c)] = double(running_mean[c]);
-      istd[static_cast<std::size_t>(c)] = 1.0 / std::sqrt(double(running_var[c]) + o.eps);
-    }
+    for (index_t c = 0; c < C; ++c)
+      bn_running_stats(c, running_mean, running_var, o, mean[static_cast<std::size_t>(c)], istd[static_cast<std::size_t>(c)]);
     return;
   }
-  // [N, C]: one pass, var = E[x^2] - mean^2 in double. [N, C, S]: one pass over x shifted by
-  // a value of the channel (its first): sums of d = x - K and d^2, var = E[d^2] - E[d]^2; the
-  // shift keeps E[d]^2 comparable to var, so nothing cancels the way E[x^2] - mu^2 does when |mu| >> std.
-  const auto s = g.S == 1 ? bn_row_reduce(g, [&](index_t n, double* s1, double* s2) {
+  const auto s = bn_row_reduce(g, [&](index_t n, double* s1, double* s2) {
     const T* x = xp + n * C;
     for (index_t c = 0; c < C; ++c) {
       s1[c] += x[c];
       s2[c] += double(x[c]) * x[c];
     }
-  }) : bn_reduce(g, [&](index_t c, index_t off, index_t len, double* a) { shifted_sums(xp + off, len, xp[c * g.S], a); });
-  const double m = o.momentum;
+  });
   for (index_t c = 0; c < C; ++c) {
     const auto k = static_cast<std::size_t>(c);
-    const double K = g.S == 1 ? 0.0 : double(xp[c * g.S]), d1 = s[2 * k] / double(M);
-    mean[k] = K + d1;
-    const double var = std::max(0.0, s[2 * k + 1] / double(M) - d1 * d1);
-    istd[k] = 1.0 / std::sqrt(var + o.eps);
-    running_mean[c] = static_cast<T>((1 - m) * double(running_mean[c]) + m * mean[k]);
-    running_var[c] = static_cast<T>((1 - m) * double(running_var[c]) + m * var * double(M) / double(M - 1));
+    bn_channel_stats(c, 0.0, s[2 * k], s[2 * k + 1], g.N, running_mean, running_var, o, mean[k], istd[k]);
   }
 }
 
@@ -177,19 +173,19 @@ Var<T> bn_op(const char* name, const Var<T>& x, const Var<T>& weight, const Var<
   const index_t C = g.C, M = g.N * g.S;
   const Tensor<T> xv = x.value();
   const T* xp = xv.data();
-  std::vector<double> mean, istd;
-  bn_statistics(xp, g, train, running_mean, running_var, o, mean, istd);
+  std::vector<double> mean(static_cast<std::size_t>(C)), istd(static_cast<std::size_t>(C));
   std::vector<T> a(static_cast<std::size_t>(C)), b(static_cast<std::size_t>(C));
-  for (index_t c = 0; c < C; ++c) {
-    const auto k = static_cast<std::size_t>(c);
-    const double ak = double(weight.value()[c]) * istd[k];
+  auto scale_shift = [&](std::size_t k) {  // z = x a + b
+    const double ak = double(weight.value()[static_cast<index_t>(k)]) * istd[k];
     a[k] = static_cast<T>(ak);
-    b[k] = static_cast<T>(double(bias.value()[c]) - mean[k] * ak);
-  }
+    b[k] = static_cast<T>(double(bias.value()[static_cast<index_t>(k)]) - mean[k] * ak);
+  };
   Tensor<T> out = Tensor<T>::empty(xs);
   T* yp = out.data();
   const T* rp = residual ? residual->value().data() : nullptr;
   if (g.S == 1) {
+    bn_row_statistics(xp, g, train, running_mean, running_var, o, mean, istd);
+    for (std::size_t k = 0; k < a.size(); ++k) scale_shift(k);
     bn_row_apply(g, [&, C](index_t n) {
       const T* xr = xp + n * C;
       T* y = yp + n * C;
@@ -198,15 +194,31 @@ Var<T> bn_op(const char* name, const Var<T>& x, const Var<T>& weight, const Var<
         for (index_t c = 0; c < C; ++c) y[c] = std::max(T(0), rp ? y[c] + rp[n * C + c] : y[c]);
     });
   } else {
-    bn_apply(g, [&](index_t c, index_t off, index_t len) {
+    // One task per channel: its statistics (one pass over x shifted by the channel's first
+    // value: the shift keeps E[d]^2 comparable to var, so nothing cancels the way
+    // E[x^2] - mu^2 does when |mu| >> std), then z over the same N runs while they are
+    // still in L2 (a channel is N*S values, 160 KB at layer1 of a batch-8 256x320 step).
+    parallel_for_isa(0, C, [&](index_t c) {
       const auto k = static_cast<std::size_t>(c);
-      const auto z = CUArray<T>(xp + off, len) * a[k] + b[k];
-      if constexpr (!Relu)
-        UArray<T>(yp + off, len) = z;
-      else if (rp)
-        UArray<T>(yp + off, len) = (z + CUArray<T>(rp + off, len)).max(T(0));
-      else
-        UArray<T>(yp + off, len) = z.max(T(0));
+      if (train) {
+        double acc[2] = {0.0, 0.0};
+        const T K = xp[c * g.S];
+        for (index_t n = 0; n < g.N; ++n) shifted_sums(xp + (n * C + c) * g.S, g.S, K, acc);
+        bn_channel_stats(c, double(K), acc[0], acc[1], M, running_mean, running_var, o, mean[k], istd[k]);
+      } else {
+        bn_running_stats(c, running_mean, running_var, o, mean[k], istd[k]);
+      }
+      scale_shift(k);
+      for (index_t n = 0; n < g.N; ++n) {
+        const index_t off = (n * C + c) * g.S, len = g.S;
+        const auto z = CUArray<T>(xp + off, len) * a[k] + b[k];
+        if constexpr (!Relu)
+          UArray<T>(yp + off, len) = z;
+        else if (rp)
+          UArray<T>(yp + off, len) = (z + CUArray<T>(rp + off, len)).max(T(0));
+        else
+          UArray<T>(yp + off, len) = z.max(T(0));
+      }
     });
   }
 
@@ -240,37 +252,21 @@ Var<T> bn_op(const char* name, const Var<T>& x, const Var<T>& weight, const Var<
       relu_gate(yp + off, gp + off, buf, len);
       return buf;
     };
-    // sums[2c] = sum g, sums[2c+1] = sum g*(x - mu)
-    auto sums = g.S == 1 ? bn_row_reduce(g, [&](index_t n, double* s1, double* s2) {
-      const T* xr = xp + n * C;
-      const T* gr = gated(n * C, C);
-      for (index_t c = 0; c < C; ++c) {
-        s1[c] += gr[c];
-        s2[c] += double(gr[c]) * double(xr[c] - mu[static_cast<std::size_t>(c)]);
-      }
-    }) : bn_reduce(g, [&](index_t ch, index_t off, index_t len, double* acc) {
-      const auto gg = CUArray<T>(gated(off, len), len);
-      acc[0] += static_cast<double>(gg.sum());
-      acc[1] += static_cast<double>((gg * (CUArray<T>(xp + off, len) - mu[static_cast<std::size_t>(ch)])).sum());
-    });
-    for (index_t ch = 0; ch < g.C; ++ch) {
-      const auto k = static_cast<std::size_t>(ch);
-      if (gw) (*gw)[ch] += static_cast<T>(sums[2 * k + 1] * istd[k]);  // sum g*xhat
-      if (gb) (*gb)[ch] += static_cast<T>(sums[2 * k]);
-    }
-    if (!gx && !gr) return;
-    // dx = k1 g + k2 (x - mu) + k3 per channel.
-    std::vector<T> k1(static_cast<std::size_t>(g.C)), k2(k1.size()), k3(k1.size());
-    for (index_t ch = 0; ch < g.C; ++ch) {
-      const auto k = static_cast<std::size_t>(ch);
-      const double A = double(wv[ch]) * istd[k];
-      k1[k] = static_cast<T>(A);
-      k2[k] = train ? static_cast<T>(-A * istd[k] * (sums[2 * k + 1] * istd[k]) / double(M)) : T(0);
-      k3[k] = train ? static_cast<T>(-A * sums[2 * k] / double(M)) : T(0);
-    }
     T* dxp = gx ? gx->data() : nullptr;
     T* drp = gr ? gr->data() : nullptr;
     const bool fresh = gx.fresh, rfresh = gr.fresh;
+    // Channel k from its sums sg = sum g, sgx = sum g*(x - mu): dweight, dbias, and the
+    // constants of dx = k1 g + k2 (x - mu) + k3.
+    std::vector<T> k1(static_cast<std::size_t>(g.C)), k2(k1.size()), k3(k1.size());
+    auto finish = [&](std::size_t k, double sg, double sgx) {
+      const auto ch = static_cast<index_t>(k);
+      if (gw) (*gw)[ch] += static_cast<T>(sgx * istd[k]);  // sum g*xhat
+      if (gb) (*gb)[ch] += static_cast<T>(sg);
+      const double A = double(wv[ch]) * istd[k];
+      k1[k] = static_cast<T>(A);
+      k2[k] = train ? static_cast<T>(-A * istd[k] * (sgx * istd[k]) / double(M)) : T(0);
+      k3[k] = train ? static_cast<T>(-A * sg / double(M)) : T(0);
+    };
     // One run [off, off + len) of channel k: dx (and the residual's gradient) from it.
     auto run = [&](std::size_t k, index_t off, index_t len) {
       const T* gg = gated(off, len);
@@ -288,7 +284,17 @@ Var<T> bn_op(const char* name, const Var<T>& x, const Var<T>& weight, const Var<
           UArray<T>(drp + off, len) += CUArray<T>(gg, len);
       }
     };
-    if (g.S == 1) {  // [N, C]: one fused loop over each row, the row gated once
+    if (g.S == 1) {  // [N, C]: the sums, then one fused loop over each row, the row gated once
+      const auto sums = bn_row_reduce(g, [&](index_t n, double* s1, double* s2) {
+        const T* xr = xp + n * C;
+        const T* gr = gated(n * C, C);
+        for (index_t c = 0; c < C; ++c) {
+          s1[c] += gr[c];
+          s2[c] += double(gr[c]) * double(xr[c] - mu[static_cast<std::size_t>(c)]);
+        }
+      });
+      for (std::size_t k = 0; k < k1.size(); ++k) finish(k, sums[2 * k], sums[2 * k + 1]);
+      if (!dxp && !drp) return;
       bn_row_apply(g, [&](index_t n) {
         const T* xr = xp + n * C;
         const T* gg = gated(n * C, C);
@@ -307,7 +313,21 @@ Var<T> bn_op(const char* name, const Var<T>& x, const Var<T>& weight, const Var<
       });
       return;
     }
-    bn_apply(g, [&](index_t ch, index_t off, index_t len) { run(static_cast<std::size_t>(ch), off, len); });
+    // [N, C, S]: one task per channel, its sums then dx over the same runs while they are in L2
+    // (the channel's g, x and y: 480 KB at layer1 of a batch-8 256x320 step).
+    parallel_for_isa(0, C, [&](index_t ch) {
+      const auto k = static_cast<std::size_t>(ch);
+      double acc[2] = {0.0, 0.0};
+      for (index_t n = 0; n < g.N; ++n) {
+        const index_t off = (n * C + ch) * g.S;
+        const auto gg = CUArray<T>(gated(off, g.S), g.S);
+        acc[0] += static_cast<double>(gg.sum());
+        acc[1] += static_cast<double>((gg * (CUArray<T>(xp + off, g.S) - mu[k])).sum());
+      }
+      finish(k, acc[0], acc[1]);
+      if (dxp || drp)
+        for (index_t n = 0; n < g.N; ++n) run(k, (n * C + ch) * g.S, g.S);
+    });
   };
   if (residual) return ctx.record(name, std::move(out), {x, weight, bias, *residual}, std::move(backward));
   return ctx.record(name, std::move(out), {x, weight, bias}, std::move(backward));

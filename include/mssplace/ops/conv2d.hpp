@@ -189,19 +189,28 @@ Var<T> conv2d_winograd(const Var<T>& x, const Var<T>& w, const Var<T>* bias, con
         for (index_t o = 0; o < g.O; ++o)
           (*gb)[o] += Eigen::Map<const Eigen::Array<T, Eigen::Dynamic, 1>>(gy.data() + (n * g.O + o) * P, P).sum();
     if (!gx && !gw) return;
-    // Per-thread partial dU (combined in thread order: deterministic).
+    // Per-thread partial dU, assigned by the kernel (no zero-fill), combined in thread order:
+    // deterministic. The combine runs on the pool: dU is 9.4 MB at 256 channels.
     std::vector<Tensor<T>> du(static_cast<std::size_t>(std::max(1, num_threads())));
     const int nt = for_batch_items(g.N, [&](int tid, index_t lo, index_t hi) {
       T* dU = nullptr;
       if (gw) {
-        du[static_cast<std::size_t>(tid)] = Tensor<T>(U.shape());
+        du[static_cast<std::size_t>(tid)] = Tensor<T>::empty(U.shape());
         dU = du[static_cast<std::size_t>(tid)].data();
       }
       kernels::winograd::backward(xv.data(), gy.data(), U.data(), g, lo, hi, dU, gx ? gx->data() : nullptr,
-                                  gx && gx.fresh);  // fresh: assigned, every element once at least
+                                  gx && gx.fresh, true);  // fresh: assigned, every element once at least
     });
     if (!gw) return;
-    for (int t = 1; t < nt; ++t) du[0].array() += du[static_cast<std::size_t>(t)].array();
+    if (nt > 1) {
+      T* d0 = du[0].data();
+      parallel_chunks_isa(du[0].numel(), [&](int, index_t lo, index_t hi) {
+        for (int t = 1; t < nt; ++t) {
+          const T* dt = du[static_cast<std::size_t>(t)].data();
+          for (index_t i = lo; i < hi; ++i) d0[i] += dt[i];
+        }
+      }, 1 << 14);
+    }
     kernels::winograd::weight_transform_adjoint(du[0].data(), g, gw->data());
   };
   if (!bias)

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "mssplace/autograd/context.hpp"
+#include "mssplace/core/allocator.hpp"
 #include "mssplace/core/dispatch.hpp"
 #include "mssplace/core/parallel.hpp"
 
@@ -42,11 +43,13 @@ Var<T> max_pool2d(const Var<T>& x, Pool2dOptions o = {}) {
   const Tensor<T> xv = x.value();
   Tensor<T> out = Tensor<T>::empty(Shape{N, C, Ho, Wo});
   const bool keep = ctx.grad_enabled() && x.requires_grad();
-  auto arg = keep ? std::make_shared<std::vector<std::int32_t>>(static_cast<std::size_t>(out.numel()))
-                  : std::shared_ptr<std::vector<std::int32_t>>();
+  // From the tensor pool and not zero-filled (every output's argmax is written below): at
+  // layer1 of a batch-8 step the indices are 10 MB, which a vector would page-fault in and
+  // clear on one thread, every step, before the parallel pass.
+  auto arg = keep ? pooled_array<std::int32_t>(static_cast<std::size_t>(out.numel())) : std::shared_ptr<std::int32_t[]>();
   const T* xp = xv.data();
   T* yp = out.data();
-  std::int32_t* ap = arg ? arg->data() : nullptr;
+  std::int32_t* ap = arg ? arg.get() : nullptr;
   // Separable: a horizontal pass (max over the window's columns, per input
   // row) then a vertical pass over rows, both with branch-free selects; the
   // first maximum in row-major window order is the first row's first column
@@ -108,7 +111,7 @@ Var<T> max_pool2d(const Var<T>& x, Pool2dOptions o = {}) {
     auto gx = c.grad_slot(x);
     if (!gx || !arg) return;
     const index_t planes = g.numel() / (Ho * Wo);
-    const std::int32_t* ap = arg->data();
+    const std::int32_t* ap = arg.get();
     const T* gp = g.data();
     T* dp = gx->data();
     const bool fresh = gx.fresh;
