@@ -205,6 +205,17 @@ mssplace::cli::Register reg{{"train", "Train one branch (lidar, image, semantic,
                                app.add_option("--rotations", b.input.rotations,
                                               "bev: run the trunk over 1, 2 or 4 turns of the (Cartesian) input and keep the maximum")
                                    ->check(CLI::IsMember({1, 2, 4}))->capture_default_str();
+                               app.add_option("--polar-wrap", b.input.polar_wrap,
+                                              "bev: polar sectors wrapped around each side of the trunk's input, so it sees the sectors as a circle "
+                                              "(a multiple of 16; 0 = none; -1 = a quarter of the sectors in multiples of 16: 32 of 128, 0 for Cartesian input)")
+                                   ->check(CLI::Validator(
+                                       [](std::string& v) {
+                                         char* end = nullptr;
+                                         const long k = std::strtol(v.c_str(), &end, 10);
+                                         return end != v.c_str() && *end == 0 && k >= -1 ? std::string() : "must be -1 or a number of sectors >= 0";
+                                       },
+                                       "-1 | SECTORS"))
+                                   ->capture_default_str();
                                app.add_option("--rotation", b.augment.rotation_deg, "bev: random rotation +- degrees")->capture_default_str();
                                app.add_option("--shift", b.augment.shift_px, "bev: random shift +- pixels")->capture_default_str();
                                app.add_option("--point-dropout", b.augment.dropout, "bev: probability of dropping a point (pixel)")->capture_default_str();

@@ -173,7 +173,7 @@ TEST_CASE("bev: --rotations trains the Cartesian trunk over turns, the weights c
   CHECK(rc->image->height == 18);
   Rng rng(0);
   BevTask<BevModel<float>> task(in, rng);
-  CHECK(task.model.backbone.rotations == 4);
+  CHECK(task.model.backbone.backbone.rotations == 4);
   io::load_state_dict(task.model, st);  // the same keys as a plain trunk
   // Exactly invariant to quarter turns of the network's input (up to float rounding).
   Context<float> ctx(Mode::eval);
@@ -196,5 +196,54 @@ TEST_CASE("bev: --rotations trains the Cartesian trunk over turns, the weights c
   polar.polar_rings = 0;
   polar.rotations = 3;
   CHECK_THROWS_WITH_AS(bev_model_options<BevModel<float>>(polar), doctest::Contains("1, 2 or 4"), ValueError);
+  fs::remove_all(out);
+}
+
+TEST_CASE("bev: --polar-wrap trains the polar trunk over wrapped sectors, the weights carry it, bad wraps are refused") {
+  const std::string root = kitti_bev_root();
+  if (root.empty()) return;
+  const fs::path out = fs::temp_directory_path() / ("mssplace_bev_wrap_" + std::to_string(::getpid()));
+  BevTrainConfig c = tiny_run(root, out, 1, 1);
+  c.input.polar_wrap = 16;  // 12 x 32 polar input, 16 sectors wrapped on each side: 12 x 64 through the trunk
+  const auto r = train_bev(c);
+  const auto st = io::SafeTensors::load(r.best_weights);
+  const auto rc = io::RunConfig::read(st);
+  REQUIRE(rc.has_value());
+  const BevInputOptions in = bev_input_options(*rc);
+  CHECK(in.polar_wrap == 16);
+  CHECK(rc->image->width == 32);  // the input itself is not widened
+  Rng rng(0);
+  BevTask<BevModel<float>> task(in, rng);
+  CHECK(task.model.backbone.wrap == 16);
+  io::load_state_dict(task.model, st);  // the same keys as a plain trunk
+  data::Image8 bev(151, 151, 1);
+  Rng px(5);
+  for (auto& p : bev.pixels) p = static_cast<std::uint8_t>(px.uniform() * 255);
+  const auto d = task.describe({bev});
+  CHECK(d.shape() == Shape{1, 256});
+  double norm = 0;
+  for (index_t i = 0; i < d.numel(); ++i) norm += double(d.data()[i]) * d.data()[i];
+  CHECK(std::isfinite(norm));
+  CHECK(norm > 0);
+  // weights written before --polar-wrap have no such key: no wrap
+  io::RunConfig old = *rc;
+  old.bev.erase("polar_wrap");
+  CHECK(bev_input_options(old).polar_wrap == 0);
+  BevInputOptions bad = in;
+  bad.polar_wrap = 8;
+  CHECK_THROWS_WITH_AS(bev_model_options<BevModel<float>>(bad), doctest::Contains("multiple of the trunk's stride 16"), ValueError);
+  bad.polar_wrap = 32;  // more than half of 32 sectors
+  CHECK_THROWS_WITH_AS(bev_model_options<BevModel<float>>(bad), doctest::Contains("more than half"), ValueError);
+  BevInputOptions cart{.pool = 8, .polar_rings = 0, .polar_sectors = 0, .rotations = 1, .polar_wrap = 16};
+  CHECK_THROWS_WITH_AS(bev_model_options<BevModel<float>>(cart), doctest::Contains("--polar-rings > 0"), ValueError);
+  // -1 (the recipe's default): a quarter of the sectors in whole feature columns, none for Cartesian input
+  CHECK(resolve_polar_wrap({.pool = 1, .polar_rings = 48, .polar_sectors = 128, .polar_wrap = -1}).polar_wrap == 32);
+  CHECK(resolve_polar_wrap({.pool = 1, .polar_rings = 12, .polar_sectors = 32, .polar_wrap = -1}).polar_wrap == 0);
+  CHECK(resolve_polar_wrap({.pool = 2, .polar_wrap = -1}).polar_wrap == 0);
+  CHECK(resolve_polar_wrap({.pool = 1, .polar_rings = 48, .polar_sectors = 128, .polar_wrap = 16}).polar_wrap == 16);
+  cart.polar_wrap = -1;
+  CHECK_NOTHROW(bev_model_options<BevModel<float>>(cart));
+  const io::RunConfig dflt = bev_run_config(BevTrainConfig{});
+  CHECK(dflt.bev["polar_wrap"] == 32);  // the default recipe records the wrap it trained with
   fs::remove_all(out);
 }

@@ -180,6 +180,29 @@ for R, shape in ((4, (2, 2, 7, 7)), (2, (2, 2, 6, 5))):
     rm.zero_grad(set_to_none=True)  # the eval case's gradients alone
     run(f"rotation_max_{R}_eval", rm, rand(*shape), train=False)
 
+
+class CircularWrapBlock(BasicBlock):
+    """CircularWrap<DownBlock> (compose/circular_wrap.hpp): the last `wrap` columns put before the
+    input and the first `wrap` after it, the block, then the output columns of the margins cut off."""
+
+    def __init__(self, wrap, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.wrap = wrap
+
+    def forward(self, x):
+        k = self.wrap
+        xw = torch.cat([x[..., x.shape[-1] - k:], x, x[..., :k]], -1)
+        y = super().forward(xw)
+        c = k * y.shape[-1] // xw.shape[-1]
+        return y[..., c:y.shape[-1] - c]
+
+
+cw = CircularWrapBlock(2, 2, 4, stride=2, downsample=nn.Sequential(nn.Conv2d(2, 4, 1, stride=2, bias=False),
+                                                                   nn.BatchNorm2d(4)))
+run("circular_wrap_2", randomize(cw), rand(2, 2, 5, 8))
+cw.zero_grad(set_to_none=True)
+run("circular_wrap_2_eval", cw, rand(2, 2, 5, 8), train=False)
+
 r18 = torchvision.models.resnet18()
 stem = nn.Sequential(OrderedDict([("conv1", r18.conv1), ("bn1", r18.bn1), ("relu", r18.relu),
                                   ("maxpool", r18.maxpool), ("layer1", r18.layer1), ("layer2", r18.layer2)]))

@@ -23,7 +23,8 @@ struct BevTrainConfig {
   bool hold_out_queries = true;                       ///< leave each sequence's protocol queries out for validation
   index_t holdout_block = 0;                          ///< > 0: hold out every other block of this many query frames
   index_t val_stride = 3;                             ///< validation uses every k-th frame (speed; 1 = all)
-  BevInputOptions input{.pool = 2, .polar_rings = 48, .polar_sectors = 128};  ///< polar: heading-invariant (docs/real-data.md)
+  /// polar: heading-invariant; polar_wrap -1: a quarter of the sectors wrapped around (resolve_polar_wrap: 32 of 128)
+  BevInputOptions input{.pool = 2, .polar_rings = 48, .polar_sectors = 128, .polar_wrap = -1};
   data::BevAugmentOptions augment{};
   bool use_augment = true;
   std::string head = "gem";                           ///< gem | netvlad
@@ -59,7 +60,7 @@ struct BevTrainResult {
 /// The configuration stored with BEV weights of this recipe (what the bev task writes; width x height: the frames').
 inline io::RunConfig bev_run_config(const BevTrainConfig& c, int width = 151, int height = 151) {
   io::RunConfig rc;
-  bev_run_config_into(rc, c.input, c.head, c.sequences, width, height, c.dataset, bev_split_options(c).recorded_holdout_block());
+  bev_run_config_into(rc, resolve_polar_wrap(c.input), c.head, c.sequences, width, height, c.dataset, bev_split_options(c).recorded_holdout_block());
   return rc;
 }
 
@@ -75,7 +76,7 @@ inline UnimodalConfig unimodal_config(const BevTrainConfig& c) {
   u.holdout_block = c.holdout_block;
   u.val_stride = c.val_stride;
   u.frame_stride = c.frame_stride;
-  u.bev_input = c.input;
+  u.bev_input = resolve_polar_wrap(c.input);
   u.bev_augment = c.augment;
   u.augment = c.use_augment;
   u.epochs = c.epochs;

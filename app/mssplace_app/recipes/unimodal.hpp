@@ -210,7 +210,7 @@ std::uint64_t run_hash(const UnimodalConfig& c, const Train& train, const Val& v
     for (double v : {static_cast<double>(c.hold_out_queries), static_cast<double>(c.holdout_block), static_cast<double>(c.val_stride),
                      static_cast<double>(c.frame_stride), static_cast<double>(c.bev_input.pool),
                      static_cast<double>(c.bev_input.polar_rings), static_cast<double>(c.bev_input.polar_sectors),
-                     static_cast<double>(c.bev_input.rotations),
+                     static_cast<double>(c.bev_input.rotations), static_cast<double>(c.bev_input.polar_wrap),
                      c.bev_augment.rotation_deg, c.bev_augment.shift_px, c.bev_augment.dropout})
       s += "|" + std::to_string(v);
   }

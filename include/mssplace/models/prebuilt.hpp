@@ -6,6 +6,7 @@
 // (and the layers, ops and kernels under them) again, it links them from the library.
 // Without the macro this header declares nothing and the library stays header-only.
 // MSSPLACE_PREBUILT_LIST(X) is the one list both sides read, so they cannot drift.
+#include "mssplace/compose/circular_wrap.hpp"
 #include "mssplace/compose/named.hpp"
 #include "mssplace/compose/rotation_max.hpp"
 #include "mssplace/fusion/concat.hpp"
@@ -25,7 +26,7 @@
 #define MSSPLACE_PREBUILT_IMAGE(X)                                                                      \
   X(ImageBranch<ResNet18FPN<3, 256, float>, GeM<float>, Add<float>>) /* ImageModel<float> */            \
   X(ImageBranch<ResNet18FPN<1, 256, float>, GeM<float>, Add<float>>) /* SemanticModel<float> */        \
-  X(ImageBranch<RotationMax<ResNet18FPN<1, 256, float>>, GeM<float>, Add<float>>) /* BevModel<float> */
+  X(ImageBranch<CircularWrap<RotationMax<ResNet18FPN<1, 256, float>>>, GeM<float>, Add<float>>) /* BevModel<float> */
 #define MSSPLACE_PREBUILT_CLOUD(X)                                                                      \
   X(CloudModel<MinkFPN<minkloc3dv2_fpn, ECABasicBlock, float>, SparseGeM<float>>) /* MinkLoc3Dv2 */     \
   X(CloudModel<MinkFPN<minkloc3d_fpn, SparseBasicBlock, float>, SparseGeM<float>>) /* MinkLoc3D */

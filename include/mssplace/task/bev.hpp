@@ -4,10 +4,12 @@
 // frames in memory (`using Source = BevFrames`) instead of a PlaceDataset; they are
 // registered in BuiltinTasks as "bev" (GeM head) and "bev-netvlad", and the recipe
 // opens their held-out validation split (app/mssplace_app/recipes/bev_source.hpp):
-//   model     BevModel = ImageBranch<RotationMax<ResNet18FPN<1, 256>>, GeM, Add>: the semantic
-//             branch's trunk and head on one-channel BEV images (any trunk/head: BevBranch<Backbone,
-//             Head>), or BevNetVladModel (--head netvlad); --rotations R runs the trunk over R turns
-//             of the input and keeps the maximum (compose/rotation_max.hpp; R = 1: the trunk alone)
+//   model     BevModel = ImageBranch<CircularWrap<RotationMax<ResNet18FPN<1, 256>>>, GeM, Add>: the
+//             semantic branch's trunk and head on one-channel BEV images (any trunk/head:
+//             BevBranch<Backbone, Head>), or BevNetVladModel (--head netvlad); --rotations R runs the
+//             trunk over R turns of the input and keeps the maximum (compose/rotation_max.hpp; R = 1:
+//             the trunk alone); --polar-wrap K lets it see the polar sectors as a circle
+//             (compose/circular_wrap.hpp; K = 0: the trunk alone)
 //   load      a frame's image, with the BEV augmentations (data/augment_bev.hpp) on the train split,
 //             as the batch's images["bev"] [B, 1, H, W]
 //   input     pixels / 255, optionally averaged over pool x pool blocks (data::bev_to_tensor),
@@ -18,6 +20,7 @@
 #include <string_view>
 #include <vector>
 
+#include "mssplace/compose/circular_wrap.hpp"
 #include "mssplace/compose/rotation_max.hpp"
 #include "mssplace/core/geo.hpp"
 #include "mssplace/data/augment_bev.hpp"
@@ -38,9 +41,20 @@ template <class Backbone, class Head>
 using BevBranch = ImageBranch<Backbone, Head, Add<scalar_of_t<Backbone>>>;
 
 /// The BEV trunk: ResNet18 (conv1..layer3) + lateral 1x1 256 on one channel, over 1, 2 or 4 turns of
-/// the input (Options::rotations; the state-dict keys are the plain trunk's).
+/// the input (Options::backbone.rotations), with the polar sectors wrapped around (Options::wrap);
+/// the state-dict keys are the plain trunk's.
 template <class T = float>
-using BevTrunk = RotationMax<ResNet18FPN<1, 256, T>>;
+using BevTrunk = CircularWrap<RotationMax<ResNet18FPN<1, 256, T>>>;
+/// BevTrunk's output stride (conv1, max-pool, layer2, layer3): --polar-wrap is a multiple of it.
+inline constexpr int bev_trunk_stride = 16;
+
+/// `in` with an automatic polar wrap (polar_wrap < 0) made concrete: a quarter of the sectors
+/// (90 degrees on each side) in whole feature columns of the trunk, so 32 of 128 sectors, and
+/// 0 for a Cartesian input or too few sectors. Any other value is kept as given.
+inline BevInputOptions resolve_polar_wrap(BevInputOptions in) {
+  if (in.polar_wrap < 0) in.polar_wrap = in.polar() ? in.polar_sectors / 4 / bev_trunk_stride * bev_trunk_stride : 0;
+  return in;
+}
 
 /// The default BEV model: BevTrunk + GeM.
 template <class T = float>
@@ -56,21 +70,40 @@ struct BevNetVladModel : ImageBranch<BevTrunk<T>, NetVLAD<256, 32, T>, Add<T>> {
   static constexpr index_t dim = 256;
 };
 
-/// The model options for BEV input options: the trunk's rotations (a BevBranch whose backbone has no
-/// `rotations` option accepts only rotations = 1). ValueError for turns of a polar input, which are
-/// not turns of the scene (a polar image turns by shifting its sectors).
+namespace detail {
+/// Sets the `rotations` and `wrap` options wherever the nested trunk options have them.
+template <class O>
+void set_bev_trunk_options(O& o, const BevInputOptions& in, bool& rotations, bool& wrap) {
+  if constexpr (requires { o.rotations; }) o.rotations = in.rotations, rotations = true;
+  if constexpr (requires { o.wrap; }) o.wrap = in.polar_wrap, wrap = true;
+  if constexpr (requires { o.backbone; }) set_bev_trunk_options(o.backbone, in, rotations, wrap);
+}
+}  // namespace detail
+
+/// The model options for BEV input options: the trunk's rotations and polar wrap (a BevBranch whose
+/// backbone has no such option accepts only rotations = 1 and wrap = 0). ValueError for turns of a
+/// polar input, which are not turns of the scene (a polar image turns by shifting its sectors), and
+/// for a wrap of a Cartesian one (its columns are no circle).
 template <class M>
-typename M::Options bev_model_options(const BevInputOptions& in) {
+typename M::Options bev_model_options(const BevInputOptions& given) {
+  const BevInputOptions in = resolve_polar_wrap(given);
   MSSPLACE_CHECK(in.rotations == 1 || in.rotations == 2 || in.rotations == 4, ValueError,
                  "bev: --rotations must be 1, 2 or 4, got ", in.rotations);
   MSSPLACE_CHECK(in.rotations == 1 || !in.polar(), ValueError, "bev: --rotations ", in.rotations,
                  " turns a Cartesian image; the polar input (--polar-rings ", in.polar_rings,
                  ") already turns with the heading: use --polar-rings 0 with --rotations, or --rotations 1");
+  MSSPLACE_CHECK(in.polar_wrap >= 0 && (in.polar_wrap == 0 || in.polar()), ValueError, "bev: --polar-wrap ", in.polar_wrap,
+                 " wraps the sectors of a polar input: use it with --polar-rings > 0, or --polar-wrap 0");
+  MSSPLACE_CHECK(in.polar_wrap <= in.polar_sectors / 2 || in.polar_wrap == 0, ValueError, "bev: --polar-wrap ", in.polar_wrap,
+                 " is more than half of the ", in.polar_sectors, " sectors (use at most ", in.polar_sectors / 2, ")");
+  MSSPLACE_CHECK(in.polar_wrap % bev_trunk_stride == 0, ValueError, "bev: --polar-wrap ", in.polar_wrap,
+                 " is not a multiple of the trunk's stride ", bev_trunk_stride,
+                 " (the wrapped sectors must be whole feature columns: use 16, 32, ...)");
   typename M::Options o{};
-  if constexpr (requires { o.backbone.rotations; })
-    o.backbone.rotations = in.rotations;
-  else
-    MSSPLACE_CHECK(in.rotations == 1, ValueError, "bev: this model's backbone takes no rotations (got ", in.rotations, ")");
+  bool rotations = false, wrap = false;
+  detail::set_bev_trunk_options(o.backbone, in, rotations, wrap);
+  MSSPLACE_CHECK(rotations || in.rotations == 1, ValueError, "bev: this model's backbone takes no rotations (got ", in.rotations, ")");
+  MSSPLACE_CHECK(wrap || in.polar_wrap == 0, ValueError, "bev: this model's backbone takes no polar wrap (got ", in.polar_wrap, ")");
   return o;
 }
 
@@ -141,7 +174,8 @@ inline void bev_run_config_into(io::RunConfig& rc, const BevInputOptions& in, st
   const bool polar = in.polar();
   rc.image = io::ImageConfig{polar ? in.polar_rings : height / in.pool, polar ? in.polar_sectors : width / in.pool, {0.0}, {1.0}};
   rc.bev = {{"source", dataset == "kitti" ? "kitti-velodyne-rasterised" : "bevplace-density-png"}, {"width", width}, {"height", height}, {"pool", in.pool},
-            {"polar_rings", in.polar_rings}, {"polar_sectors", in.polar_sectors}, {"rotations", in.rotations}, {"scale", "pixel/255"},
+            {"polar_rings", in.polar_rings}, {"polar_sectors", in.polar_sectors}, {"rotations", in.rotations},
+            {"polar_wrap", in.polar_wrap}, {"scale", "pixel/255"},
             {"raster", data::bev_options_to_json(data::BevRasterOptions{})}};  // for raw scans (describe --clouds)
   rc.dataset = dataset;
   std::string seqs;
@@ -162,9 +196,9 @@ inline BevInputOptions bev_input_options(const io::RunConfig& rc) {
                    ": mssplace.config key 'bev.pool' must be a positive integer, got ", rc.bev["pool"].dump());
     in.pool = rc.bev["pool"].get<int>();
   }
-  // rotations: absent in weights written before --rotations (they are R = 1)
+  // rotations, polar_wrap: absent in weights written before --rotations / --polar-wrap (R = 1, no wrap)
   for (auto [key, field] : {std::pair{"polar_rings", &in.polar_rings}, std::pair{"polar_sectors", &in.polar_sectors},
-                            std::pair{"rotations", &in.rotations}})
+                            std::pair{"rotations", &in.rotations}, std::pair{"polar_wrap", &in.polar_wrap}})
     if (rc.bev.is_object() && rc.bev.contains(key)) {
       MSSPLACE_CHECK(rc.bev[key].is_number_integer() && rc.bev[key].get<int>() >= 0, IoError, rc.source,
                      ": mssplace.config key 'bev.", key, "' must be a non-negative integer, got ", rc.bev[key].dump());
@@ -192,8 +226,9 @@ struct BevTask {
   Model model;
   BevInputOptions input;
   data::BevAugmentOptions augment{};
-  BevTask(const TaskSettings& s, Rng& init) : model(init, bev_model_options<M>(s.bev_input)), input(s.bev_input), augment(s.bev_augment) {}
-  BevTask(const BevInputOptions& in, Rng& init) : model(init, bev_model_options<M>(in)), input(in) {}
+  BevTask(const TaskSettings& s, Rng& init)
+      : model(init, bev_model_options<M>(s.bev_input)), input(resolve_polar_wrap(s.bev_input)), augment(s.bev_augment) {}
+  BevTask(const BevInputOptions& in, Rng& init) : model(init, bev_model_options<M>(in)), input(resolve_polar_wrap(in)) {}
 
   /// Frame `row` as images["bev"] [1, H, W] (augmented on the train split).
   data::PlaceSample load(const BevFrames& f, index_t row, Rng& rng, bool aug) const {

@@ -54,6 +54,8 @@ struct BevInputOptions {
   int pool = 1;                        ///< average pool x pool pixel blocks before the network (1 = full resolution)
   int polar_rings = 0, polar_sectors = 0;  ///< > 0: resample to rings x sectors about the centre instead (pool unused)
   int rotations = 1;  ///< R > 1: the trunk sees the Cartesian input turned by 360 / R degree steps (RotationMax)
+  int polar_wrap = 0;  ///< polar: sectors wrapped around each side of the trunk's input, so it sees a circle (CircularWrap);
+                       ///< < 0: automatic (task/bev.hpp: resolve_polar_wrap)
   bool polar() const { return polar_rings > 0 && polar_sectors > 0; }
 };
 
