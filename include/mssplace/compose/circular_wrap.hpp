@@ -11,32 +11,28 @@
 // (as torch's padding_mode="circular" along W would), so a shift by a multiple of the
 // backbone's stride shifts the kept features (exactly as long as their receptive field
 // fits in the margin). wrap = 0 is the backbone itself (bitwise: no op is added).
-// Names: like RotationMax, a transparent wrapper (inner(); the backbone's keys are its keys).
-#include <type_traits>
+// Names: a transparent wrapper (compose/wrapper.hpp): the backbone's keys are its keys.
+#include <algorithm>
 #include <vector>
 
-#include "mssplace/compose/checks.hpp"
-#include "mssplace/contracts/layer.hpp"
+#include "mssplace/compose/wrapper.hpp"
 #include "mssplace/ops/shape.hpp"
 
 namespace mssplace {
 
 template <class Backbone>
-struct CircularWrap : detail::channel_info<in_channels_of<Backbone>(), out_channels_of<Backbone>()> {
-  static_assert(Layer<Backbone>, "CircularWrap: Backbone is not a Layer (needs input_type, output_type and forward)");
-  using scalar_type = scalar_of_t<Backbone>;
-  using T = scalar_type;
-  static_assert(std::is_same_v<typename Backbone::input_type, Var<T>> && std::is_same_v<typename Backbone::output_type, Var<T>>,
-                "CircularWrap: the backbone must map Var [B, C, H, W] to Var [B, C', h, w] (a dense image backbone)");
-  using input_type = Var<T>;
-  using output_type = Var<T>;
+struct CircularWrap : detail::TransparentWrapper<Backbone> {
+  using T = scalar_of_t<Backbone>;
+  using typename detail::TransparentWrapper<Backbone>::input_type;
+  using typename detail::TransparentWrapper<Backbone>::output_type;
+  using detail::TransparentWrapper<Backbone>::backbone;
 
   struct Options {
     int wrap = 0;  ///< columns wrapped around on each side (0: the backbone alone)
     options_of_t<Backbone> backbone{};
   };
 
-  explicit CircularWrap(Rng& rng, const Options& o = {}) : wrap(o.wrap), backbone(make_layer<Backbone>(rng, o.backbone)) {
+  explicit CircularWrap(Rng& rng, const Options& o = {}) : detail::TransparentWrapper<Backbone>(rng, o.backbone), wrap(o.wrap) {
     MSSPLACE_CHECK(wrap >= 0, ValueError, "CircularWrap: wrap must be >= 0, got ", wrap);
   }
 
@@ -57,16 +53,7 @@ struct CircularWrap : detail::channel_info<in_channels_of<Backbone>(), out_chann
     return ops::split(y, {c, wo - 2 * c, c}, 3)[1];
   }
 
-  template <class V>
-  void visit_parameters(V& v) {
-    mssplace::visit_parameters(backbone, v);
-  }
-
-  /// A transparent wrapper: the backbone's keys are this layer's keys (see RotationMax::inner()).
-  Backbone& inner() { return backbone; }
-
   int wrap;
-  Backbone backbone;
 };
 
 }  // namespace mssplace

@@ -9,34 +9,29 @@
 // strongest response over the R orientations. The R copies run as one batch of R x B
 // (one pass through the backbone, batch-norm statistics over all of them). R = 1 is the
 // backbone itself (bitwise: no op is added). R = 4 needs square inputs.
-// Names: the backbone's parameters sit at RotationMax's own level (the turns add none),
-// so a RotationMax model has the plain backbone's state-dict keys.
-#include <type_traits>
+// Names: a transparent wrapper (compose/wrapper.hpp): the turns add no parameter, so a
+// RotationMax model has the plain backbone's state-dict keys.
 #include <vector>
 
-#include "mssplace/compose/checks.hpp"
-#include "mssplace/contracts/layer.hpp"
+#include "mssplace/compose/wrapper.hpp"
 #include "mssplace/ops/elementwise.hpp"
 #include "mssplace/ops/shape.hpp"
 
 namespace mssplace {
 
 template <class Backbone>
-struct RotationMax : detail::channel_info<in_channels_of<Backbone>(), out_channels_of<Backbone>()> {
-  static_assert(Layer<Backbone>, "RotationMax: Backbone is not a Layer (needs input_type, output_type and forward)");
-  using scalar_type = scalar_of_t<Backbone>;
-  using T = scalar_type;
-  static_assert(std::is_same_v<typename Backbone::input_type, Var<T>> && std::is_same_v<typename Backbone::output_type, Var<T>>,
-                "RotationMax: the backbone must map Var [B, C, H, W] to Var [B, C', h, w] (a dense image backbone)");
-  using input_type = Var<T>;
-  using output_type = Var<T>;
+struct RotationMax : detail::TransparentWrapper<Backbone> {
+  using T = scalar_of_t<Backbone>;
+  using typename detail::TransparentWrapper<Backbone>::input_type;
+  using typename detail::TransparentWrapper<Backbone>::output_type;
+  using detail::TransparentWrapper<Backbone>::backbone;
 
   struct Options {
     int rotations = 1;  ///< R: 1 (the backbone alone), 2 (0 and 180 degrees) or 4 (quarter turns)
     options_of_t<Backbone> backbone{};
   };
 
-  explicit RotationMax(Rng& rng, const Options& o = {}) : rotations(o.rotations), backbone(make_layer<Backbone>(rng, o.backbone)) {
+  explicit RotationMax(Rng& rng, const Options& o = {}) : detail::TransparentWrapper<Backbone>(rng, o.backbone), rotations(o.rotations) {
     MSSPLACE_CHECK(rotations == 1 || rotations == 2 || rotations == 4, ValueError, "RotationMax: rotations must be 1, 2 or 4, got ",
                    rotations);
   }
@@ -55,17 +50,7 @@ struct RotationMax : detail::channel_info<in_channels_of<Backbone>(), out_channe
     return ops::maximum(back);
   }
 
-  template <class V>
-  void visit_parameters(V& v) {
-    mssplace::visit_parameters(backbone, v);
-  }
-
-  /// A transparent wrapper: the backbone's keys are this layer's keys, so code that looks
-  /// for a named part of the backbone (ImageBranch::load_trunk) looks through inner().
-  Backbone& inner() { return backbone; }
-
   int rotations;
-  Backbone backbone;
 };
 
 }  // namespace mssplace

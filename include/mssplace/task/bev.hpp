@@ -92,7 +92,7 @@ typename M::Options bev_model_options(const BevInputOptions& given) {
   MSSPLACE_CHECK(in.rotations == 1 || !in.polar(), ValueError, "bev: --rotations ", in.rotations,
                  " turns a Cartesian image; the polar input (--polar-rings ", in.polar_rings,
                  ") already turns with the heading: use --polar-rings 0 with --rotations, or --rotations 1");
-  MSSPLACE_CHECK(in.polar_wrap >= 0 && (in.polar_wrap == 0 || in.polar()), ValueError, "bev: --polar-wrap ", in.polar_wrap,
+  MSSPLACE_CHECK(in.polar_wrap == 0 || in.polar(), ValueError, "bev: --polar-wrap ", in.polar_wrap,
                  " wraps the sectors of a polar input: use it with --polar-rings > 0, or --polar-wrap 0");
   MSSPLACE_CHECK(in.polar_wrap <= in.polar_sectors / 2 || in.polar_wrap == 0, ValueError, "bev: --polar-wrap ", in.polar_wrap,
                  " is more than half of the ", in.polar_sectors, " sectors (use at most ", in.polar_sectors / 2, ")");
